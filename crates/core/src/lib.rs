@@ -1,0 +1,32 @@
+//! Shared types of hdrkit: every stage of the pipeline (I/O → calibrate → merge → tone map →
+//! evaluate) speaks in these.
+//!
+//! - [`Image<T>`]: interleaved H × W × C pixels; [`Radiance`] = `Image<f32>` is the one radiance type.
+//! - [`CodeImage`]: what a camera recorded, integer codes of a declared bit depth (8..=16).
+//! - [`ExposureStack`]: code images of one scene with their exposure times, validated.
+//! - [`Response`]: an inverse camera response f⁻¹ (code → linear relative exposure) per channel.
+//! - [`Weight`]: the certainty weight of a code value used by calibration and merging.
+#![deny(missing_docs)]
+
+mod codes;
+mod error;
+mod image;
+mod response;
+mod stack;
+pub mod stats;
+mod weight;
+
+pub use codes::{CodeData, CodeImage};
+pub use error::{CoreError, Result};
+pub use image::{Image, Radiance};
+pub use response::Response;
+pub use stack::{ExposureStack, Frame};
+pub use weight::Weight;
+
+/// Progress callback used by long-running library work: called with (done, total).
+///
+/// Libraries never draw progress bars; the CLI turns these calls into one.
+pub type Progress<'a> = &'a (dyn Fn(u64, u64) + Sync);
+
+/// A progress callback that ignores every report.
+pub fn no_progress(_done: u64, _total: u64) {}
