@@ -14,6 +14,8 @@ mod image;
 mod response;
 mod stack;
 pub mod stats;
+#[doc(hidden)]
+pub mod testdata;
 mod weight;
 
 pub use codes::{CodeData, CodeImage};
