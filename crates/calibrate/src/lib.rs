@@ -1,1 +1,14 @@
-//! (work in progress)
+//! Camera response recovery: which pixels to use ([`sampling`]) and how to solve for the inverse
+//! response f⁻¹ ([`debevec`]).
+//!
+//! Pipeline position: I/O → **calibrate** → merge → tone map → evaluate. The output is a
+//! [`hdrkit_core::Response`] that the merge stage turns into lookup tables.
+#![deny(missing_docs)]
+
+pub mod debevec;
+mod error;
+pub mod sampling;
+
+pub use debevec::{calibrate_debevec, DebevecParams, DebevecReport};
+pub use error::{CalibrateError, Result};
+pub use sampling::{select_samples, Sampling};

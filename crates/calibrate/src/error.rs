@@ -1,0 +1,18 @@
+use thiserror::Error;
+
+/// Errors of response recovery.
+#[derive(Debug, Error)]
+pub enum CalibrateError {
+    /// The stack or response violates a shared-type invariant.
+    #[error(transparent)]
+    Core(#[from] hdrkit_core::CoreError),
+    /// A parameter outside its valid range.
+    #[error("invalid calibration parameter: {0}")]
+    Parameter(String),
+    /// The data cannot determine a response (too few usable samples, all clipped, degenerate).
+    #[error("cannot calibrate: {0}")]
+    Degenerate(String),
+}
+
+/// Result alias for [`CalibrateError`].
+pub type Result<T, E = CalibrateError> = std::result::Result<T, E>;
