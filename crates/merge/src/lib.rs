@@ -1,1 +1,17 @@
-//! (work in progress)
+//! Exposure merging: an [`ExposureStack`](hdrkit_core::ExposureStack) and its inverse response
+//! become one radiance map.
+//!
+//! Pipeline position: I/O → calibrate → **merge** → tone map → evaluate.
+//!
+//! Every merge is one fused pass over the stack: per output row, each frame's codes are looked up
+//! in per-channel tables (`ln f⁻¹`, weight) and accumulated, then the row is finished; rows run in
+//! parallel with rayon. No per-pixel allocation, no intermediate per-frame images.
+#![deny(missing_docs)]
+#![forbid(unsafe_code)]
+
+mod debevec;
+mod error;
+mod lut;
+
+pub use debevec::{merge_debevec, MergeParams, MergeReport};
+pub use error::{MergeError, Result};
