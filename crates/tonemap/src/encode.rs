@@ -1,0 +1,63 @@
+//! Display encodings and 8-bit quantisation.
+
+use hdrkit_core::Radiance;
+use rayon::prelude::*;
+
+/// How display-linear values become code values.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Encoding {
+    /// IEC 61966-2-1 sRGB transfer function (the default for PNG output).
+    Srgb,
+    /// A pure power law `x^(1/γ)`.
+    Gamma(f32),
+    /// No encoding (values written as they are).
+    Linear,
+}
+
+impl Encoding {
+    /// Encodes one display-linear value in [0, 1].
+    #[inline]
+    pub fn apply(&self, x: f32) -> f32 {
+        let x = if x.is_finite() { x.clamp(0.0, 1.0) } else { 0.0 };
+        match *self {
+            Encoding::Srgb => {
+                if x <= 0.003_130_8 {
+                    12.92 * x
+                } else {
+                    1.055 * x.powf(1.0 / 2.4) - 0.055
+                }
+            }
+            Encoding::Gamma(g) => x.powf(1.0 / g),
+            Encoding::Linear => x,
+        }
+    }
+}
+
+/// Clamps display-linear values to [0, 1], encodes and rounds them to 8 bits (interleaved).
+pub fn encode_u8(img: &Radiance, enc: Encoding) -> Vec<u8> {
+    // 4096-entry table over [0, 1]: exact enough for 8-bit output and avoids powf per value.
+    const N: usize = 4096;
+    let lut: Vec<u8> = (0..=N).map(|i| (enc.apply(i as f32 / N as f32) * 255.0).round() as u8).collect();
+    img.data()
+        .par_iter()
+        .map(|&v| {
+            let x = if v.is_finite() { v.clamp(0.0, 1.0) } else { 0.0 };
+            lut[(x * N as f32).round() as usize]
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn srgb_known_values() {
+        assert_eq!(Encoding::Srgb.apply(0.0), 0.0);
+        assert!((Encoding::Srgb.apply(1.0) - 1.0).abs() < 1e-6);
+        // 18% grey encodes to about 0.4614 in sRGB.
+        assert!((Encoding::Srgb.apply(0.18) - 0.4614).abs() < 1e-3);
+        let img = Radiance::from_vec(3, 1, 1, vec![-1.0, 0.18, f32::NAN]).unwrap();
+        assert_eq!(encode_u8(&img, Encoding::Srgb), vec![0, 118, 0]);
+    }
+}
