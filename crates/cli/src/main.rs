@@ -1,1 +1,66 @@
-fn main() {}
+//! `hdrkit`: the command-line face of the hdrkit library. Each subcommand is a thin layer over
+//! library calls: parse options, load, call, write atomically, report (human text on stderr,
+//! `--json` summary on stdout).
+
+mod cmd;
+mod common;
+
+use clap::{Parser, Subcommand};
+
+/// Calibrated high-dynamic-range imaging: camera response recovery, exposure merging, tone mapping.
+///
+/// A typical session:
+///
+///   hdrkit calibrate --method debevec --exposures stack.txt -o response.csv --plot curve.png
+///   hdrkit merge --response response.csv --exposures stack.txt -o scene.exr
+///   hdrkit tonemap --operator reinhard scene.exr -o scene.png
+///   hdrkit info scene.exr
+///
+/// Exposure times come from --times, then --exposures FILE, then the images' EXIF.
+#[derive(Parser)]
+#[command(name = "hdrkit", version, about, long_about, max_term_width = 100)]
+struct Cli {
+    /// Print a machine-readable JSON summary on stdout (human messages still go to stderr).
+    #[arg(long, global = true)]
+    json: bool,
+    /// Worker threads (default: all cores). 1 runs single-threaded.
+    #[arg(long, global = true, value_name = "N")]
+    threads: Option<usize>,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    Calibrate(cmd::calibrate::Args),
+    Merge(cmd::merge::Args),
+    Tonemap(cmd::tonemap::Args),
+    Info(cmd::info::Args),
+    Simulate(cmd::simulate::Args),
+    Demo(cmd::demo::Args),
+}
+
+fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    if let Some(n) = cli.threads {
+        if let Err(e) = rayon::ThreadPoolBuilder::new().num_threads(n.max(1)).build_global() {
+            eprintln!("hdrkit: warning: cannot set {n} threads: {e}");
+        }
+    }
+    let ctx = common::Ctx { json: cli.json };
+    let result = match cli.command {
+        Command::Calibrate(a) => cmd::calibrate::run(&ctx, a),
+        Command::Merge(a) => cmd::merge::run(&ctx, a),
+        Command::Tonemap(a) => cmd::tonemap::run(&ctx, a),
+        Command::Info(a) => cmd::info::run(&ctx, a),
+        Command::Simulate(a) => cmd::simulate::run(&ctx, a),
+        Command::Demo(a) => cmd::demo::run(&ctx, a),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("hdrkit: error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,133 @@
+//! `hdrkit calibrate`: recover the inverse camera response from an exposure stack.
+
+use crate::common::{check_output_not_input, say, Ctx, StackArgs};
+use anyhow::{bail, Context, Result};
+use clap::{Args as ClapArgs, ValueEnum};
+use hdrkit_calibrate::{calibrate_debevec, DebevecParams, DebevecReport, Sampling};
+use hdrkit_core::{ExposureStack, Response, Weight};
+use serde_json::json;
+use std::path::PathBuf;
+
+/// Recover the camera's inverse response f⁻¹ (code → relative exposure) from an exposure stack.
+///
+/// Writes CSV with a header `code,r,g,b` (or `code,y`), one row per code value, f⁻¹(128) = 1 at
+/// 8 bits. OpenCV-compatible settings: --sampling grid --samples 70 --lambda 10 --weight triangle.
+///
+/// Example: hdrkit calibrate --exposures stack.txt -o response.csv --plot curve.png
+#[derive(ClapArgs, Debug)]
+pub struct Args {
+    /// Recovery method.
+    #[arg(long, value_enum, default_value_t = Method::Debevec)]
+    pub method: Method,
+    #[command(flatten)]
+    pub calib: CalibArgs,
+    #[command(flatten)]
+    pub stack: StackArgs,
+    /// Output response CSV.
+    #[arg(short, long, value_name = "response.csv")]
+    pub output: PathBuf,
+    /// Also draw the response curves to this PNG.
+    #[arg(long, value_name = "curve.png")]
+    pub plot: Option<PathBuf>,
+    /// Reference response CSV to draw beside the recovered curves in --plot.
+    #[arg(long, value_name = "CSV")]
+    pub reference: Option<PathBuf>,
+}
+
+/// Response-recovery methods.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum Method {
+    /// Debevec & Malik 1997: smoothness-regularised least squares on sample pixels.
+    Debevec,
+}
+
+/// Options of the Debevec-Malik solve (shared with `merge`, which calibrates when no response is given).
+#[derive(ClapArgs, Clone, Debug)]
+pub struct CalibArgs {
+    /// Number of sample pixels.
+    #[arg(long, default_value_t = 200)]
+    pub samples: usize,
+    /// Smoothness weight λ.
+    #[arg(long, default_value_t = 10.0)]
+    pub lambda: f64,
+    /// Sample layout: grid (OpenCV's) or random (seeded).
+    #[arg(long, default_value = "random", value_parser = ["grid", "random"])]
+    pub sampling: String,
+    /// Seed of random sampling.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Code weight: hat (Debevec & Malik, 0 at both ends) or triangle (OpenCV, never 0).
+    #[arg(long, default_value = "hat", value_parser = ["hat", "triangle"])]
+    pub weight: String,
+}
+
+impl CalibArgs {
+    /// The library parameters these options describe.
+    pub fn params(&self) -> Result<DebevecParams> {
+        let sampling = match self.sampling.as_str() {
+            "grid" => Sampling::Grid,
+            _ => Sampling::Random { seed: self.seed },
+        };
+        let Some(weight) = Weight::parse(&self.weight) else { bail!("unknown weight '{}'", self.weight) };
+        Ok(DebevecParams { samples: self.samples, lambda: self.lambda, sampling, weight, ..Default::default() })
+    }
+}
+
+/// Runs the calibration and reports it; shared with `merge` and `demo`.
+pub fn calibrate(stack: &ExposureStack, args: &CalibArgs) -> Result<(Response, DebevecReport)> {
+    let p = args.params()?;
+    let names: Vec<&str> = stack.frames().iter().map(|f| f.name.as_str()).collect();
+    let (r, rep) = calibrate_debevec(stack, &p).with_context(|| format!("calibrating {}", names.join(", ")))?;
+    say(format!(
+        "calibrated {} exposures with Debevec-Malik: {} samples, λ {}, {} weight; rms log residual {}",
+        stack.len(),
+        rep.samples,
+        p.lambda,
+        p.weight.name(),
+        rep.rms_log_residual.iter().map(|v| format!("{v:.4}")).collect::<Vec<_>>().join("/")
+    ));
+    Ok((r, rep))
+}
+
+/// JSON form of a calibration report.
+pub fn report_json(rep: &DebevecReport) -> serde_json::Value {
+    json!({
+        "samples": rep.samples,
+        "solve_levels": rep.solve_levels,
+        "usable_observations": rep.usable_observations,
+        "rms_log_residual": rep.rms_log_residual,
+    })
+}
+
+/// Writes the response plot.
+pub fn write_plot(path: &std::path::Path, response: &Response, reference: Option<&Response>) -> Result<()> {
+    let png = hdrkit_viz::response_plot_png(response, reference)?;
+    hdrkit_io::write_atomic_bytes(path, &png)?;
+    Ok(())
+}
+
+pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
+    check_output_not_input(&a.output, &a.stack.images)?;
+    let stack = a.stack.load()?;
+    let (response, rep) = calibrate(&stack, &a.calib)?;
+    hdrkit_io::write_response(&a.output, &response)?;
+    say(format!("wrote {}", a.output.display()));
+    if let Some(plot) = &a.plot {
+        let reference = a.reference.as_deref().map(hdrkit_io::read_response).transpose()?;
+        write_plot(plot, &response, reference.as_ref())?;
+        say(format!("wrote {}", plot.display()));
+    }
+    let mid = response.levels() / 2;
+    ctx.emit(json!({
+        "command": "calibrate",
+        "method": "debevec",
+        "images": stack.len(),
+        "bits": response.bits(),
+        "channels": response.channels(),
+        "output": a.output,
+        "plot": a.plot,
+        "report": report_json(&rep),
+        "f_inv_at_mid": (0..response.channels()).map(|c| response.channel(c)[mid]).collect::<Vec<_>>(),
+    }));
+    Ok(())
+}

@@ -1,0 +1,89 @@
+//! `hdrkit merge`: an exposure stack to one radiance map.
+
+use crate::cmd::calibrate::{calibrate, report_json, CalibArgs};
+use crate::common::{check_output_not_input, progress_bar, say, Ctx, StackArgs};
+use anyhow::{bail, Result};
+use clap::{Args as ClapArgs, ValueEnum};
+use hdrkit_core::Weight;
+use hdrkit_merge::{merge_debevec, MergeParams};
+use serde_json::json;
+use std::path::PathBuf;
+
+/// Merge an exposure stack into a radiance map (.hdr, .exr, .pfm or float .tif/.tiff).
+///
+/// Without --response the response is first recovered from the same images (the calibration
+/// options apply). Pixels black or clipped in every exposure take the longest or shortest
+/// exposure's estimate (an upper or lower bound) and are counted in the report.
+///
+/// Example: hdrkit merge --response response.csv --times 1/30,1/8,1/2,2 a.jpg b.jpg c.jpg d.jpg -o out.exr
+#[derive(ClapArgs, Debug)]
+pub struct Args {
+    /// Merge method.
+    #[arg(long, value_enum, default_value_t = Method::Debevec)]
+    pub method: Method,
+    /// Inverse response CSV (hdrkit's `code,r,g,b` or OpenCV's headerless B,G,R table).
+    #[arg(long, value_name = "CSV")]
+    pub response: Option<PathBuf>,
+    /// Share one weight per pixel, averaged over channels (as OpenCV's MergeDebevec).
+    #[arg(long)]
+    pub shared_weight: bool,
+    /// Write OpenEXR as 16-bit half floats instead of 32-bit floats.
+    #[arg(long)]
+    pub half: bool,
+    #[command(flatten)]
+    pub calib: CalibArgs,
+    #[command(flatten)]
+    pub stack: StackArgs,
+    /// Output radiance map; the format follows the extension.
+    #[arg(short, long, value_name = "out.{hdr,exr,pfm,tiff}")]
+    pub output: PathBuf,
+}
+
+/// Merge methods.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum Method {
+    /// Debevec & Malik 1997: weighted average of ln f⁻¹(z) − ln t.
+    Debevec,
+}
+
+pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
+    check_output_not_input(&a.output, &a.stack.images)?;
+    let stack = a.stack.load()?;
+    let (response, calibration) = match &a.response {
+        Some(p) => (hdrkit_io::read_response(p)?, None),
+        None => {
+            let (r, rep) = calibrate(&stack, &a.calib)?;
+            (r, Some(rep))
+        }
+    };
+    let Some(weight) = Weight::parse(&a.calib.weight) else { bail!("unknown weight '{}'", a.calib.weight) };
+    let params = MergeParams { weight, shared_weight: a.shared_weight };
+    let bar = progress_bar(ctx, stack.height() as u64, "merging");
+    let (radiance, rep) = merge_debevec(&stack, &response, &params, &|d, _| bar.set_position(d))?;
+    bar.finish_and_clear();
+    hdrkit_io::write_radiance_with(&a.output, &radiance, &hdrkit_io::WriteOptions { exr_half: a.half })?;
+    say(format!(
+        "merged {} exposures ({}x{}) into {}; {} pixels clipped high and {} black in every exposure",
+        stack.len(),
+        stack.width(),
+        stack.height(),
+        a.output.display(),
+        rep.clipped_high,
+        rep.clipped_low
+    ));
+    ctx.emit(json!({
+        "command": "merge",
+        "method": "debevec",
+        "images": stack.len(),
+        "width": stack.width(),
+        "height": stack.height(),
+        "channels": stack.channels(),
+        "output": a.output,
+        "weight": weight.name(),
+        "pixels": rep.pixels,
+        "clipped_high": rep.clipped_high,
+        "clipped_low": rep.clipped_low,
+        "calibration": calibration.as_ref().map(report_json),
+    }));
+    Ok(())
+}

@@ -1,0 +1,132 @@
+//! `hdrkit simulate`: the virtual camera — an exposure stack with known ground truth.
+
+use crate::common::{read_radiance, say, Ctx};
+use anyhow::{Context, Result};
+use clap::Args as ClapArgs;
+use hdrkit_simulate::{auto_times, Bracketing, Camera, Curve, Scene};
+use serde_json::json;
+use std::io::Write;
+use std::path::PathBuf;
+
+/// Render an exposure stack from a known radiance map through a virtual camera.
+///
+/// Writes into --out: frame_NN.png (8-bit, or 16-bit PNG holding the raw codes for --bits > 8),
+/// exposures.txt (`file seconds`, ready for --exposures), truth.exr (the radiance seen, i.e. the
+/// ground truth) and response_true.csv (the camera's true inverse response, hdrkit's CSV form).
+/// Deterministic for a --seed.
+///
+/// Example: hdrkit simulate --scene window --frames 7 --curve srgb --bits 8 --out sim/
+#[derive(ClapArgs, Debug)]
+pub struct Args {
+    /// Built-in scene: window (interior + sunlit window, ~7.5 decades), ramp (log ramp, 6 decades), chart (patches).
+    #[arg(long, default_value = "window", conflicts_with = "radiance")]
+    pub scene: String,
+    /// Use this radiance map (.hdr/.exr/.pfm/.tif) instead of a built-in scene.
+    #[arg(long, value_name = "FILE")]
+    pub radiance: Option<PathBuf>,
+    /// Width of a built-in scene.
+    #[arg(long, default_value_t = 640)]
+    pub width: usize,
+    /// Height of a built-in scene.
+    #[arg(long, default_value_t = 480)]
+    pub height: usize,
+    /// Channels of a built-in scene (1 or 3).
+    #[arg(long, default_value_t = 3)]
+    pub channels: usize,
+    /// Number of exposures, chosen automatically to bracket the scene (equal steps in stops).
+    #[arg(long, default_value_t = 7)]
+    pub frames: usize,
+    /// Explicit exposure times in seconds instead of --frames (fractions allowed).
+    #[arg(long, value_name = "T1,T2,...")]
+    pub times: Option<String>,
+    /// Response curve: linear, srgb, gamma[:G], filmic[:C], or a response CSV file (inverse table).
+    #[arg(long, default_value = "srgb")]
+    pub curve: String,
+    /// Bits per code (1..16).
+    #[arg(long, default_value_t = 8)]
+    pub bits: u8,
+    /// Full-well capacity in electrons (sets shot noise); 0 renders without noise.
+    #[arg(long, default_value_t = 20000.0)]
+    pub full_well: f64,
+    /// Read noise, electrons (standard deviation).
+    #[arg(long, default_value_t = 5.0)]
+    pub read_noise: f64,
+    /// Leave out photon shot noise.
+    #[arg(long)]
+    pub no_shot_noise: bool,
+    /// Noise seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Output folder (created if needed).
+    #[arg(short, long, value_name = "DIR")]
+    pub out: PathBuf,
+}
+
+pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
+    let curve = if std::path::Path::new(&a.curve).is_file() {
+        Curve::Table(hdrkit_io::read_response(a.curve.as_ref())?)
+    } else {
+        Curve::parse(&a.curve)?
+    };
+    let radiance = match &a.radiance {
+        Some(p) => read_radiance(p, false)?,
+        None => Scene::parse(&a.scene)?.render(a.width, a.height, a.channels)?,
+    };
+    let camera = Camera {
+        curve,
+        bits: a.bits,
+        full_well_electrons: a.full_well,
+        shot_noise: !a.no_shot_noise,
+        read_noise_electrons: a.read_noise,
+        seed: a.seed,
+        ..Camera::default()
+    };
+    camera.validate()?;
+    let times = match &a.times {
+        Some(t) => hdrkit_io::parse_times(t)?,
+        None => auto_times(&radiance, a.frames, &camera, &Bracketing::default())?,
+    };
+    std::fs::create_dir_all(&a.out).with_context(|| format!("{}: cannot create folder", a.out.display()))?;
+    let frames = camera.render_stack(&radiance, &times)?;
+    let mut names = Vec::new();
+    for (i, img) in frames.iter().enumerate() {
+        let name = format!("frame_{i:02}.png");
+        hdrkit_io::write_codes(&a.out.join(&name), img)?;
+        names.push(name);
+    }
+    let list = a.out.join("exposures.txt");
+    hdrkit_io::write_atomic(&list, |w| {
+        writeln!(w, "# hdrkit simulate: {} exposures, curve {}, {} bits, seed {}", times.len(), camera.curve.name(), a.bits, a.seed)?;
+        writeln!(w, "# file seconds")?;
+        for (n, t) in names.iter().zip(&times) {
+            writeln!(w, "{n} {t}")?;
+        }
+        Ok(())
+    })?;
+    let truth = a.out.join("truth.exr");
+    hdrkit_io::write_radiance(&truth, &radiance)?;
+    let response = a.out.join("response_true.csv");
+    hdrkit_io::write_response(&response, &camera.inverse_response(radiance.channels())?)?;
+    say(format!(
+        "simulated {} exposures ({:.4}..{:.4} s) of {}x{} into {}",
+        times.len(),
+        times.iter().cloned().fold(f64::INFINITY, f64::min),
+        times.iter().cloned().fold(0.0, f64::max),
+        radiance.width(),
+        radiance.height(),
+        a.out.display()
+    ));
+    ctx.emit(json!({
+        "command": "simulate",
+        "out": a.out,
+        "frames": names,
+        "times": times,
+        "exposures": list,
+        "truth": truth,
+        "response": response,
+        "curve": camera.curve.name(),
+        "bits": a.bits,
+        "seed": a.seed,
+    }));
+    Ok(())
+}

@@ -1,0 +1,89 @@
+//! Pieces every subcommand shares: stack loading, progress bars, JSON output, option groups.
+
+use anyhow::Result;
+use clap::Args as ClapArgs;
+use hdrkit_core::ExposureStack;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::path::{Path, PathBuf};
+
+/// Global options every command sees.
+pub struct Ctx {
+    /// `--json`: machine-readable summary on stdout.
+    pub json: bool,
+}
+
+impl Ctx {
+    /// Prints the JSON summary when `--json` was given.
+    pub fn emit(&self, value: serde_json::Value) {
+        if self.json {
+            println!("{}", serde_json::to_string_pretty(&value).unwrap_or_default());
+        }
+    }
+}
+
+/// Human-facing message on stderr.
+pub fn say(msg: impl AsRef<str>) {
+    eprintln!("{}", msg.as_ref());
+}
+
+/// Where the images of a stack and their exposure times come from.
+#[derive(ClapArgs, Clone, Debug)]
+pub struct StackArgs {
+    /// Exposure times in seconds, in image order; fractions allowed: --times 1/30,1/10,0.5
+    #[arg(long, value_name = "T1,T2,...", allow_hyphen_values = true)]
+    pub times: Option<String>,
+    /// File of lines `path seconds` ('#' comments; paths relative to the file). Given alone, its
+    /// paths are the images; given with IMAGES, times are matched to them by file name.
+    #[arg(long, value_name = "FILE")]
+    pub exposures: Option<PathBuf>,
+    /// The exposure images (PNG, TIFF or JPEG, 8 or 16 bits). Without --times/--exposures, the
+    /// exposure time is read from each image's EXIF.
+    #[arg(value_name = "IMAGES")]
+    pub images: Vec<PathBuf>,
+}
+
+impl StackArgs {
+    /// Resolves times with their precedence and decodes every image into a validated stack.
+    pub fn load(&self) -> Result<ExposureStack> {
+        if self.images.is_empty() && self.exposures.is_none() {
+            anyhow::bail!("no images given: pass IMAGES... or --exposures FILE");
+        }
+        let list = hdrkit_io::resolve_times(&self.images, self.times.as_deref(), self.exposures.as_deref())?;
+        Ok(hdrkit_io::load_stack(&list)?)
+    }
+}
+
+/// A progress bar on stderr, drawn only when stderr is a terminal and `--json` is off.
+pub fn progress_bar(ctx: &Ctx, total: u64, what: &str) -> ProgressBar {
+    let target = if ctx.json { ProgressDrawTarget::hidden() } else { ProgressDrawTarget::stderr() };
+    let bar = ProgressBar::with_draw_target(Some(total), target);
+    bar.set_style(
+        ProgressStyle::with_template("{msg:>10} [{bar:40}] {pos}/{len} {elapsed}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar.set_message(what.to_string());
+    bar
+}
+
+/// Refuses to write an output over one of the inputs.
+pub fn check_output_not_input(out: &Path, inputs: &[PathBuf]) -> Result<()> {
+    let canon = |p: &Path| std::fs::canonicalize(p).ok();
+    if let Some(o) = canon(out) {
+        if inputs.iter().any(|i| canon(i).as_deref() == Some(o.as_path())) {
+            anyhow::bail!("{}: output would overwrite an input", out.display());
+        }
+    }
+    Ok(())
+}
+
+/// Reads a radiance map; NaN/Inf values are an error unless `allow_non_finite`, which sets them to 0.
+pub fn read_radiance(path: &Path, allow_non_finite: bool) -> Result<hdrkit_core::Radiance> {
+    let mut img = hdrkit_io::read_radiance(path)?;
+    if allow_non_finite {
+        img.data_mut().iter_mut().filter(|v| !v.is_finite()).for_each(|v| *v = 0.0);
+    } else if let Err(e) = hdrkit_io::ensure_finite(path, &img) {
+        anyhow::bail!("{e} (pass --allow-non-finite to treat such values as 0)");
+    }
+    Ok(img)
+}

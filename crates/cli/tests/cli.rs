@@ -1,0 +1,199 @@
+//! The `hdrkit` binary end to end: the pinned command forms, `--json`, and bad input.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn hdrkit(args: &[&str], cwd: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_hdrkit")).args(args).current_dir(cwd).output().unwrap()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// A small simulated stack in `dir`: 5 exposures of the window scene, 8-bit sRGB, noisy.
+fn simulated(dir: &Path) -> PathBuf {
+    let out = dir.join("sim");
+    let o = hdrkit(
+        &["simulate", "--scene", "window", "--width", "160", "--height", "120", "--frames", "5", "--seed", "3", "--out",
+          out.to_str().unwrap()],
+        dir,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    out
+}
+
+/// Every failure: non-zero exit, no panic, a message containing each of `needles`, no file at `out`.
+fn assert_fails(o: &Output, needles: &[&str], out: Option<&Path>) {
+    let e = stderr(o);
+    assert!(!o.status.success(), "expected failure, got success: {e}");
+    assert!(!e.contains("panicked"), "panic: {e}");
+    for n in needles {
+        assert!(e.contains(n), "message lacks '{n}': {e}");
+    }
+    if let Some(p) = out {
+        assert!(!p.exists(), "{} was left behind", p.display());
+    }
+    let leftovers: Vec<_> = out
+        .and_then(|p| p.parent())
+        .map(|d| std::fs::read_dir(d).unwrap().flatten().filter(|e| e.file_name().to_string_lossy().contains(".tmp")).collect())
+        .unwrap_or_default();
+    assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
+}
+
+#[test]
+fn pinned_commands_work_and_speak_json() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let sim = simulated(d);
+    let list = sim.join("exposures.txt");
+    let resp = d.join("response.csv");
+    let plot = d.join("curve.png");
+    let o = hdrkit(
+        &["--json", "calibrate", "--method", "debevec", "--samples", "150", "--lambda", "10", "--sampling", "grid",
+          "--weight", "triangle", "--exposures", list.to_str().unwrap(), "-o", resp.to_str().unwrap(), "--plot", plot.to_str().unwrap()],
+        d,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(j["bits"], 8);
+    let csv = std::fs::read_to_string(&resp).unwrap();
+    assert!(csv.starts_with("code,r,g,b\n") && csv.lines().count() == 257);
+    assert!(std::fs::metadata(&plot).unwrap().len() > 1000);
+
+    for ext in ["hdr", "exr", "pfm", "tiff"] {
+        let out = d.join(format!("out.{ext}"));
+        let o = hdrkit(
+            &["--json", "merge", "--method", "debevec", "--response", resp.to_str().unwrap(), "--exposures",
+              list.to_str().unwrap(), "-o", out.to_str().unwrap()],
+            d,
+        );
+        assert!(o.status.success(), "{ext}: {}", stderr(&o));
+        let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(j["width"], 160);
+        let info = hdrkit(&["--json", "info", out.to_str().unwrap()], d);
+        assert!(info.status.success(), "{}", stderr(&info));
+        let j: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
+        assert_eq!((j["width"].as_u64(), j["height"].as_u64(), j["channels"].as_u64()), (Some(160), Some(120), Some(3)));
+        assert!(j["dynamic_range_stops_full"].as_f64().unwrap() > 10.0, "{j}");
+    }
+    // Merge without --response calibrates first; IMAGES with --times.
+    let frames: Vec<String> = (0..5).map(|i| sim.join(format!("frame_{i:02}.png")).to_string_lossy().into_owned()).collect();
+    let times: Vec<String> = std::fs::read_to_string(&list)
+        .unwrap()
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .map(|l| l.split_whitespace().nth(1).unwrap().to_string())
+        .collect();
+    let out = d.join("self.exr");
+    let mut args = vec!["merge".to_string(), "--times".into(), times.join(","), "-o".into(), out.to_string_lossy().into()];
+    args.extend(frames.iter().cloned());
+    let o = hdrkit(&args.iter().map(String::as_str).collect::<Vec<_>>(), d);
+    assert!(o.status.success(), "{}", stderr(&o));
+
+    let png = d.join("tm.png");
+    let o = hdrkit(&["--json", "tonemap", "--operator", "reinhard", out.to_str().unwrap(), "-o", png.to_str().unwrap()], d);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(j["parameters"]["log_average"].as_f64().unwrap() > 0.0);
+    assert!(png.exists());
+}
+
+#[test]
+fn demo_writes_its_outputs() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("demo");
+    let o = hdrkit(&["--json", "demo", "--out", out.to_str().unwrap()], tmp.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    for f in ["response.csv", "response.png", "memorial.exr", "memorial.hdr", "memorial.png"] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(j["dynamic_range_stops"].as_f64().unwrap() > 8.0, "{j}");
+}
+
+#[test]
+fn bad_input_fails_clearly_and_leaves_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let sim = simulated(d);
+    let f = |i: usize| sim.join(format!("frame_{i:02}.png")).to_string_lossy().into_owned();
+    let out = d.join("out.exr");
+    let o_s = out.to_str().unwrap();
+
+    // Images of different sizes.
+    let small = d.join("small.png");
+    hdrkit_io::write_png8(&small, 4, 4, 3, &[100u8; 48]).unwrap();
+    let o = hdrkit(&["merge", "--times", "1,2", &f(0), small.to_str().unwrap(), "-o", o_s], d);
+    assert_fails(&o, &["small.png", "4x4"], Some(&out));
+
+    // Missing file.
+    let o = hdrkit(&["merge", "--times", "1,2", &f(0), "nope.png", "-o", o_s], d);
+    assert_fails(&o, &["nope.png"], Some(&out));
+
+    // Truncated PNG.
+    let bytes = std::fs::read(f(1)).unwrap();
+    let trunc = d.join("trunc.png");
+    std::fs::write(&trunc, &bytes[..bytes.len() / 2]).unwrap();
+    let o = hdrkit(&["merge", "--times", "1,2", &f(0), trunc.to_str().unwrap(), "-o", o_s], d);
+    assert_fails(&o, &["trunc.png"], Some(&out));
+
+    // Truncated .hdr.
+    let hdr = d.join("full.hdr");
+    let o = hdrkit(&["merge", "--exposures", sim.join("exposures.txt").to_str().unwrap(), "-o", hdr.to_str().unwrap()], d);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let bytes = std::fs::read(&hdr).unwrap();
+    let trunc_hdr = d.join("trunc.hdr");
+    std::fs::write(&trunc_hdr, &bytes[..bytes.len() / 2]).unwrap();
+    let png = d.join("tm.png");
+    let o = hdrkit(&["tonemap", trunc_hdr.to_str().unwrap(), "-o", png.to_str().unwrap()], d);
+    assert_fails(&o, &["trunc.hdr"], Some(&png));
+
+    // Zero and negative exposure times.
+    for t in ["0,1", "-1,1"] {
+        let o = hdrkit(&["merge", "--times", t, &f(0), &f(1), "-o", o_s], d);
+        assert_fails(&o, &[], Some(&out));
+        let e = stderr(&o);
+        assert!(e.contains("time") || e.contains("positive"), "{e}");
+    }
+    // Two images with the same time.
+    let o = hdrkit(&["merge", "--times", "1,1", &f(0), &f(1), "-o", o_s], d);
+    assert_fails(&o, &["frame_01.png", "same"], Some(&out));
+    // A single image.
+    let o = hdrkit(&["merge", "--times", "1", &f(0), "-o", o_s], d);
+    assert_fails(&o, &["at least 2"], Some(&out));
+    // Missing time for an image (no EXIF in PNG).
+    let o = hdrkit(&["merge", &f(0), &f(1), "-o", o_s], d);
+    assert_fails(&o, &["frame_00.png"], Some(&out));
+
+    // All-black and all-white stacks.
+    for (name, v) in [("black", 0u8), ("white", 255u8)] {
+        let a = d.join(format!("{name}_a.png"));
+        let b = d.join(format!("{name}_b.png"));
+        hdrkit_io::write_png8(&a, 32, 32, 3, &vec![v; 32 * 32 * 3]).unwrap();
+        hdrkit_io::write_png8(&b, 32, 32, 3, &vec![v; 32 * 32 * 3]).unwrap();
+        let o = hdrkit(&["merge", "--times", "1,2", a.to_str().unwrap(), b.to_str().unwrap(), "-o", o_s], d);
+        assert_fails(&o, &[&format!("{name}_a.png"), "clipped"], Some(&out));
+        let csv = d.join("r.csv");
+        let o = hdrkit(&["calibrate", "--times", "1,2", a.to_str().unwrap(), b.to_str().unwrap(), "-o", csv.to_str().unwrap()], d);
+        assert_fails(&o, &["cannot calibrate"], Some(&csv));
+    }
+
+    // NaN / Inf in a float input.
+    for (name, bad) in [("nan.pfm", f32::NAN), ("inf.pfm", f32::INFINITY)] {
+        let p = d.join(name);
+        let mut img = hdrkit_core::Radiance::new(4, 4, 3);
+        img.data_mut()[5] = bad;
+        hdrkit_io::write_radiance(&p, &img).unwrap();
+        let png = d.join("nan.png");
+        let o = hdrkit(&["tonemap", p.to_str().unwrap(), "-o", png.to_str().unwrap()], d);
+        assert_fails(&o, &[name, "non-finite"], Some(&png));
+        let o = hdrkit(&["info", p.to_str().unwrap()], d);
+        assert_fails(&o, &[name, "non-finite"], None);
+    }
+
+    // Inputs are never modified.
+    let before = std::fs::read(f(0)).unwrap();
+    let _ = hdrkit(&["merge", "--times", "1,2", &f(0), &f(0), "-o", &f(0)], d);
+    assert_eq!(std::fs::read(f(0)).unwrap(), before);
+}

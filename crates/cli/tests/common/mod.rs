@@ -1,0 +1,101 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use hdrkit_core::{ExposureStack, Frame, Radiance, Response};
+use std::path::{Path, PathBuf};
+
+/// OpenCV's HDR test stack; its list.txt holds 1/t (see its SOURCE.md).
+pub fn opencv_stack(dir: &Path, pick: Option<&[usize]>) -> ExposureStack {
+    let list = std::fs::read_to_string(dir.join("exposures/list.txt")).unwrap();
+    let all: Vec<(PathBuf, f64)> = list
+        .lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| {
+            let mut it = l.split_whitespace();
+            let name = it.next().unwrap();
+            let inv: f64 = it.next().unwrap().parse().unwrap();
+            (dir.join("exposures").join(name), 1.0 / inv)
+        })
+        .collect();
+    let chosen: Vec<(PathBuf, f64)> = match pick {
+        Some(idx) => idx.iter().map(|&i| all[i].clone()).collect(),
+        None => all,
+    };
+    hdrkit_io::load_stack(&chosen).unwrap()
+}
+
+/// The same stack with every code widened to 16 bits (× 257), as OpenCV's depth test does.
+pub fn widen_to_16(stack: &ExposureStack) -> ExposureStack {
+    let frames = stack
+        .frames()
+        .iter()
+        .map(|f| {
+            let im = &f.image;
+            let data: Vec<u16> = (0..im.data().len()).map(|i| im.data().get(i) * 257).collect();
+            let image = hdrkit_core::CodeImage::new(im.width(), im.height(), im.channels(), 16, hdrkit_core::CodeData::U16(data)).unwrap();
+            Frame { image, time: f.time, name: f.name.clone() }
+        })
+        .collect();
+    ExposureStack::new(frames).unwrap()
+}
+
+/// Median of `values`.
+pub fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// Largest relative deviation of `got` from `truth` over codes `lo..=hi` of each channel, after
+/// the one scale (per response) that best fits in the log domain (median log ratio).
+pub fn response_rel_error(got: &Response, truth: &Response, lo: usize, hi: usize) -> f64 {
+    let mut logs = vec![];
+    for c in 0..got.channels() {
+        for z in lo..=hi {
+            logs.push((got.channel(c)[z] / truth.channel(c)[z]).ln());
+        }
+    }
+    let s = median(logs).exp();
+    let mut worst: f64 = 0.0;
+    for c in 0..got.channels() {
+        for z in lo..=hi {
+            worst = worst.max((got.channel(c)[z] / (s * truth.channel(c)[z]) - 1.0).abs());
+        }
+    }
+    worst
+}
+
+/// Median relative error of `got` against `truth` after one best-fit scale (median ratio), over
+/// values where `mask` holds.
+pub fn median_rel_error(got: &Radiance, truth: &Radiance, mask: impl Fn(usize) -> bool) -> f64 {
+    let idx: Vec<usize> = (0..got.data().len()).filter(|&i| mask(i) && truth.data()[i] > 0.0).collect();
+    let s = median(idx.iter().map(|&i| (got.data()[i] / truth.data()[i]) as f64).collect());
+    median(idx.iter().map(|&i| (got.data()[i] as f64 / (s * truth.data()[i] as f64) - 1.0).abs()).collect())
+}
+
+/// Debevec's memorial figure (as ../shared/peers/memorial_reference.py): per channel, scale by the
+/// median ratio, then the median |log2(map/ref)| over pixels with ref > 0 and no pure-blue border
+/// fill in any exposure.
+pub fn memorial_figure(map: &Radiance, reference: &Radiance, stack: &ExposureStack) -> f64 {
+    let n = map.pixel_count();
+    let border: Vec<bool> = (0..n)
+        .map(|p| {
+            stack.frames().iter().any(|f| f.image.code(p, 0) == 0 && f.image.code(p, 1) == 0 && f.image.code(p, 2) == 255)
+        })
+        .collect();
+    let mut all = vec![];
+    for c in 0..3 {
+        let mut r: Vec<f64> = (0..n)
+            .filter(|&p| !border[p] && reference.data()[p * 3 + c] > 0.0 && map.data()[p * 3 + c] > 0.0)
+            .map(|p| (map.data()[p * 3 + c] as f64).log2() - (reference.data()[p * 3 + c] as f64).log2())
+            .collect();
+        let m = median(r.clone());
+        r.iter_mut().for_each(|v| *v = (*v - m).abs());
+        all.extend(r);
+    }
+    median(all)
+}

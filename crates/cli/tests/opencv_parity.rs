@@ -1,0 +1,73 @@
+//! OpenCV's own HDR test expectations (../shared/data/opencv_hdr_testdata/TESTS.md), replayed.
+
+mod common;
+
+use hdrkit_calibrate::{calibrate_debevec, DebevecParams, Sampling};
+use hdrkit_core::{testdata, Weight};
+use hdrkit_merge::{merge_debevec, MergeParams};
+use hdrkit_tonemap::gamma_minmax;
+
+fn opencv_settings(samples: usize) -> DebevecParams {
+    DebevecParams { samples, lambda: 10.0, sampling: Sampling::Grid, weight: Weight::Triangle, ..Default::default() }
+}
+
+/// Photo_CalibrateDebevec.regression: max |resp − expected| / resp < 0.25 over all codes and channels.
+#[test]
+fn calibrate_debevec_matches_opencv_expected_curve() {
+    let Some(dir) = testdata::dir("opencv_hdr_testdata") else { return };
+    let stack = common::opencv_stack(&dir, None);
+    let (ours, _) = calibrate_debevec(&stack, &opencv_settings(70)).unwrap();
+    let expected = hdrkit_io::read_response(&dir.join("calibrate/debevec.csv")).unwrap();
+    let mut worst: f64 = 0.0;
+    for c in 0..3 {
+        for z in 0..256 {
+            let (a, e) = (ours.channel(c)[z], expected.channel(c)[z]);
+            worst = worst.max((a - e).abs() / a);
+        }
+    }
+    eprintln!("max relative difference to OpenCV's debevec.csv: {worst:.4} (OpenCV 5.1 itself: 0.069)");
+    assert!(worst < 0.25, "max relative difference {worst}");
+}
+
+/// Photo_MergeDebevec.regression_depth_consistency: 8-bit and ×257 16-bit stacks give the same map
+/// after OpenCV's plain Tonemap (min–max, gamma 1), within 2e-2 — for our full pipeline (calibrate
+/// on the same images, then merge) and for the linear response OpenCV's test uses.
+#[test]
+fn eight_and_sixteen_bit_stacks_merge_alike() {
+    let Some(dir) = testdata::dir("opencv_hdr_testdata") else { return };
+    let s8 = common::opencv_stack(&dir, None);
+    let s16 = common::widen_to_16(&s8);
+    let p = DebevecParams::default();
+    let (r8, _) = calibrate_debevec(&s8, &p).unwrap();
+    let (r16, _) = calibrate_debevec(&s16, &p).unwrap();
+    assert_eq!(r16.bits(), 16);
+    let linear = hdrkit_core::Response::linear(8, 3).unwrap();
+    for (a, b, what) in [(&r8, &r16, "calibrated"), (&linear, &linear, "linear")] {
+        let m = MergeParams::default();
+        let (h8, _) = merge_debevec(&s8, a, &m, &hdrkit_core::no_progress).unwrap();
+        let (h16, _) = merge_debevec(&s16, b, &m, &hdrkit_core::no_progress).unwrap();
+        let (t8, t16) = (gamma_minmax(&h8, 1.0), gamma_minmax(&h16, 1.0));
+        let worst = t8.data().iter().zip(t16.data()).map(|(x, y)| (x - y).abs()).fold(0.0f32, f32::max);
+        eprintln!("{what} response: max |8-bit − 16-bit| after Tonemap = {worst:e}");
+        assert!(worst <= 2e-2, "{what}: {worst}");
+    }
+}
+
+/// Photo_CalibrateDebevec.bug_24966: exposures 1..5 (16..1 s), curves from 200, 300 and 400
+/// samples agree within 5 over codes 15..239 (consecutive pairs).
+#[test]
+fn sample_count_does_not_change_the_curve() {
+    let Some(dir) = testdata::dir("opencv_hdr_testdata") else { return };
+    let stack = common::opencv_stack(&dir, Some(&[1, 2, 3, 4, 5]));
+    let curves: Vec<_> = [200, 300, 400].iter().map(|&n| calibrate_debevec(&stack, &opencv_settings(n)).unwrap().0).collect();
+    for pair in curves.windows(2) {
+        let mut worst: f64 = 0.0;
+        for c in 0..3 {
+            for z in 15..=239 {
+                worst = worst.max((pair[0].channel(c)[z] - pair[1].channel(c)[z]).abs());
+            }
+        }
+        eprintln!("max |difference| between sample counts: {worst:.4}");
+        assert!(worst < 5.0, "{worst}");
+    }
+}

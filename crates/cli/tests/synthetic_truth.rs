@@ -1,0 +1,27 @@
+//! Ground truth from the virtual camera: a noisy 8-bit sRGB-like camera photographs a built-in
+//! scene with known radiance; calibration and merge must recover both.
+
+mod common;
+
+use hdrkit_calibrate::{calibrate_debevec, DebevecParams};
+use hdrkit_merge::{merge_debevec, MergeParams};
+use hdrkit_simulate::{auto_times, Bracketing, Camera, Curve, Scene};
+
+#[test]
+fn noisy_srgb_stack_recovers_response_and_radiance() {
+    let truth = Scene::Window.render(480, 360, 3).unwrap();
+    let camera = Camera { curve: Curve::Srgb, bits: 8, seed: 42, ..Camera::default() };
+    let times = auto_times(&truth, 8, &camera, &Bracketing::default()).unwrap();
+    let stack = camera.stack(&truth, &times).unwrap();
+
+    let (response, report) = calibrate_debevec(&stack, &DebevecParams::default()).unwrap();
+    let true_response = camera.inverse_response(3).unwrap();
+    let err = common::response_rel_error(&response, &true_response, 10, 245);
+    eprintln!("response: max relative error over codes 10..245 = {err:.4}; {report:?}");
+    assert!(err < 0.05, "response error {err}");
+
+    let (map, rep) = merge_debevec(&stack, &response, &MergeParams::default(), &hdrkit_core::no_progress).unwrap();
+    let med = common::median_rel_error(&map, &truth, |_| true);
+    eprintln!("radiance: median relative error = {med:.4}; clipped {} / {}", rep.clipped_high, rep.clipped_low);
+    assert!(med < 0.03, "median relative radiance error {med}");
+}
