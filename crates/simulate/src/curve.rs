@@ -1,0 +1,431 @@
+//! Forward camera response curves f: normalised exposure → normalised code.
+
+use crate::error::{Result, SimError};
+use hdrkit_core::Response;
+
+/// Base gamma of [`Curve::Filmic`]: the S-curve is applied to `x^(1/FILMIC_GAMMA)`.
+pub const FILMIC_GAMMA: f64 = 2.2;
+
+/// Contrast [`Curve::parse`] gives `filmic` without a number.
+pub const FILMIC_DEFAULT_CONTRAST: f64 = 1.6;
+
+/// A forward camera response `y = f(x)`: normalised exposure `x ∈ [0, 1]` (1 = the exposure that
+/// saturates the sensor) to normalised code `y ∈ [0, 1]` (1 = the largest code). `x ≥ 1` gives 1.
+///
+/// Every curve is continuous, non-decreasing, with `f(0) = 0` and `f(1) = 1`, so the camera's
+/// quantiser maps `x = 1` to the top code.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Curve {
+    /// `y = x`: a raw sensor.
+    Linear,
+    /// `y = x^(1/γ)`, γ > 0 (γ = 2.2 is the classic display gamma).
+    Gamma(f64),
+    /// The sRGB transfer function of IEC 61966-2-1: `12.92·x` for `x ≤ 0.0031308`, else
+    /// `1.055·x^(1/2.4) − 0.055`.
+    Srgb,
+    /// A smooth S-shaped "film-like" curve with a toe and a shoulder: with `u = x^(1/2.2)`,
+    /// `y = u^c / (u^c + (1 − u)^c)` for the contrast `c > 0`. `c = 1` is plain gamma 2.2; larger
+    /// `c` crushes shadows and compresses highlights (zero slope at both ends for `c > 1`), like
+    /// the tone curves of consumer cameras.
+    Filmic(f64),
+    /// A measured **inverse** response f⁻¹ (code → relative exposure), e.g. read from a CSV or
+    /// produced by a calibration, used as the camera's curve. It is made monotone (running
+    /// maximum), normalised so that its top code is `x = 1`, and inverted by linear
+    /// interpolation; exposures below the table's value at code 0 give code 0. A one-channel table
+    /// serves every channel; otherwise channel `c` uses table `c`.
+    Table(Response),
+}
+
+impl Default for Curve {
+    /// [`Curve::Srgb`].
+    fn default() -> Self {
+        Curve::Srgb
+    }
+}
+
+impl Curve {
+    /// Parses `linear`, `gamma` (2.2), `gamma:<γ>`, `srgb`, `filmic` (contrast 1.6) or
+    /// `filmic:<contrast>`, case-insensitively. Tables are built with [`Curve::Table`] from a
+    /// response read elsewhere (this crate does no file I/O).
+    pub fn parse(spec: &str) -> Result<Curve> {
+        let s = spec.trim().to_ascii_lowercase();
+        let (name, arg) = match s.split_once(':') {
+            Some((n, a)) => (n.trim(), Some(a.trim())),
+            None => (s.as_str(), None),
+        };
+        let number = |a: &str| -> Result<f64> {
+            a.parse::<f64>()
+                .map_err(|_| SimError::UnknownCurve(spec.to_string()))
+        };
+        let curve = match (name, arg) {
+            ("linear", None) => Curve::Linear,
+            ("srgb", None) => Curve::Srgb,
+            ("gamma", None) => Curve::Gamma(2.2),
+            ("gamma", Some(a)) => Curve::Gamma(number(a)?),
+            ("filmic", None) => Curve::Filmic(FILMIC_DEFAULT_CONTRAST),
+            ("filmic", Some(a)) => Curve::Filmic(number(a)?),
+            _ => return Err(SimError::UnknownCurve(spec.to_string())),
+        };
+        curve.validate()?;
+        Ok(curve)
+    }
+
+    /// The name [`Curve::parse`] reads back (`table` for a measured table, which it cannot).
+    pub fn name(&self) -> String {
+        match self {
+            Curve::Linear => "linear".into(),
+            Curve::Gamma(g) => format!("gamma:{g}"),
+            Curve::Srgb => "srgb".into(),
+            Curve::Filmic(c) => format!("filmic:{c}"),
+            Curve::Table(_) => "table".into(),
+        }
+    }
+
+    /// Checks the parameters: γ and contrast finite and positive; a table whose top value is
+    /// positive.
+    pub fn validate(&self) -> Result<()> {
+        self.prepare().map(|_| ())
+    }
+
+    /// Forward response `f(x)` for channel `channel` (ignored except by multi-channel tables).
+    /// Negative `x` gives 0 and `x ≥ 1` gives 1. For a table this prepares the inversion on every
+    /// call (O(levels)); the camera prepares it once per image.
+    pub fn forward(&self, x: f64, channel: usize) -> Result<f64> {
+        Ok(self.prepare()?.forward(x, channel))
+    }
+
+    /// Inverse response `f⁻¹(y)`: the normalised exposure whose code is `y ∈ [0, 1]` (clamped).
+    /// For a table this is the monotone, normalised table interpolated at `y·(levels − 1)`.
+    pub fn inverse(&self, y: f64, channel: usize) -> Result<f64> {
+        Ok(self.prepare()?.inverse(y, channel))
+    }
+
+    /// The true inverse response as hdrkit's calibrations report it, laid out over `2^bits`
+    /// codes for `channels` channels: entry `z` is `f⁻¹(z / (M − 1))` divided by
+    /// `f⁻¹((M/2) / (M − 1))`, so the middle code `M/2` maps to 1 (the Debevec/OpenCV gauge).
+    ///
+    /// A camera with a black level reports a different table; see [`crate::Camera::inverse_response`].
+    pub fn inverse_response(&self, bits: u8, channels: usize) -> Result<Response> {
+        inverse_table(&self.prepare()?, bits, channels, 0)
+    }
+
+    pub(crate) fn prepare(&self) -> Result<Prepared> {
+        let positive = |v: f64, what: &str| {
+            if v.is_finite() && v > 0.0 {
+                Ok(v)
+            } else {
+                Err(SimError::Parameter(format!(
+                    "{what} must be a positive finite number, got {v}"
+                )))
+            }
+        };
+        Ok(match self {
+            Curve::Linear => Prepared::Linear,
+            Curve::Gamma(g) => Prepared::Gamma(positive(*g, "gamma")?),
+            Curve::Srgb => Prepared::Srgb,
+            Curve::Filmic(c) => Prepared::Filmic(positive(*c, "filmic contrast")?),
+            Curve::Table(r) => {
+                let tables = r
+                    .tables()
+                    .iter()
+                    .enumerate()
+                    .map(|(c, t)| {
+                        let mut m = Vec::with_capacity(t.len());
+                        let mut run = 0.0f64;
+                        for &v in t {
+                            run = run.max(v);
+                            m.push(run);
+                        }
+                        let top = run;
+                        if top <= 0.0 {
+                            return Err(SimError::Parameter(format!(
+                                "response table channel {c} has no positive value"
+                            )));
+                        }
+                        m.iter_mut().for_each(|v| *v /= top);
+                        Ok(m)
+                    })
+                    .collect::<Result<Vec<_>>>()?;
+                Prepared::Table(tables)
+            }
+        })
+    }
+}
+
+/// Builds the gauge-normalised inverse table of `curve` over `2^bits` codes with a black level.
+pub(crate) fn inverse_table(
+    curve: &Prepared,
+    bits: u8,
+    channels: usize,
+    black: u16,
+) -> Result<Response> {
+    if !(1..=16).contains(&bits) {
+        return Err(SimError::Parameter(format!(
+            "bit depth {bits} is outside 1..=16"
+        )));
+    }
+    if channels == 0 {
+        return Err(SimError::Channels(
+            "a response needs at least one channel".into(),
+        ));
+    }
+    curve.check_channels(channels)?;
+    let levels = 1usize << bits;
+    let top = (levels - 1) as f64;
+    let mid = levels / 2;
+    let black = f64::from(black);
+    if black >= mid as f64 {
+        return Err(SimError::Parameter(format!(
+            "black level {black} is not below the middle code {mid}"
+        )));
+    }
+    let span = top - black;
+    let tables = (0..channels)
+        .map(|c| {
+            let raw: Vec<f64> = (0..levels)
+                .map(|z| curve.inverse(((z as f64 - black) / span).clamp(0.0, 1.0), c))
+                .collect();
+            let gauge = raw[mid];
+            if gauge.is_nan() || gauge <= 0.0 {
+                return Err(SimError::Parameter(format!(
+                    "the curve maps the middle code {mid} to zero exposure; it has no gauge"
+                )));
+            }
+            Ok(raw.into_iter().map(|v| v / gauge).collect())
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok(Response::new(bits, tables)?)
+}
+
+/// A curve ready for evaluation (tables made monotone and normalised).
+#[derive(Clone, Debug)]
+pub(crate) enum Prepared {
+    Linear,
+    Gamma(f64),
+    Srgb,
+    Filmic(f64),
+    Table(Vec<Vec<f64>>),
+}
+
+impl Prepared {
+    /// Fails when a multi-channel table cannot serve `channels` channels.
+    pub(crate) fn check_channels(&self, channels: usize) -> Result<()> {
+        match self {
+            Prepared::Table(t) if t.len() != 1 && t.len() != channels => {
+                Err(SimError::Channels(format!(
+                    "the response table has {} channels but {channels} are needed",
+                    t.len()
+                )))
+            }
+            _ => Ok(()),
+        }
+    }
+
+    pub(crate) fn is_linear(&self) -> bool {
+        matches!(self, Prepared::Linear)
+    }
+
+    #[inline]
+    pub(crate) fn forward(&self, x: f64, channel: usize) -> f64 {
+        if x.is_nan() || x <= 0.0 {
+            return 0.0;
+        }
+        if x >= 1.0 {
+            return 1.0;
+        }
+        match self {
+            Prepared::Linear => x,
+            Prepared::Gamma(g) => x.powf(1.0 / g),
+            Prepared::Srgb => {
+                if x <= 0.0031308 {
+                    12.92 * x
+                } else {
+                    1.055 * x.powf(1.0 / 2.4) - 0.055
+                }
+            }
+            Prepared::Filmic(c) => {
+                let u = x.powf(1.0 / FILMIC_GAMMA);
+                let a = u.powf(*c);
+                a / (a + (1.0 - u).powf(*c))
+            }
+            Prepared::Table(t) => {
+                let n = &t[channel.min(t.len() - 1)];
+                // First code whose exposure reaches x; interpolate from the one before it.
+                let k = n.partition_point(|&v| v < x);
+                if k == 0 {
+                    return 0.0;
+                }
+                if k >= n.len() {
+                    return 1.0;
+                }
+                let f = (x - n[k - 1]) / (n[k] - n[k - 1]);
+                ((k - 1) as f64 + f) / (n.len() - 1) as f64
+            }
+        }
+    }
+
+    #[inline]
+    pub(crate) fn inverse(&self, y: f64, channel: usize) -> f64 {
+        let y = if y.is_nan() { 0.0 } else { y.clamp(0.0, 1.0) };
+        match self {
+            Prepared::Linear => y,
+            Prepared::Gamma(g) => y.powf(*g),
+            Prepared::Srgb => {
+                if y <= 0.04045 {
+                    y / 12.92
+                } else {
+                    ((y + 0.055) / 1.055).powf(2.4)
+                }
+            }
+            Prepared::Filmic(c) => {
+                if y >= 1.0 {
+                    return 1.0;
+                }
+                let r = (y / (1.0 - y)).powf(1.0 / c);
+                (r / (1.0 + r)).powf(FILMIC_GAMMA)
+            }
+            Prepared::Table(t) => {
+                let n = &t[channel.min(t.len() - 1)];
+                let s = y * (n.len() - 1) as f64;
+                let i = (s.floor() as usize).min(n.len() - 2);
+                let f = s - i as f64;
+                n[i] * (1.0 - f) + n[i + 1] * f
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn curves() -> Vec<Curve> {
+        vec![
+            Curve::Linear,
+            Curve::Gamma(2.2),
+            Curve::Gamma(1.8),
+            Curve::Srgb,
+            Curve::Filmic(1.6),
+        ]
+    }
+
+    #[test]
+    fn parse_round_trips_names() {
+        for c in curves() {
+            assert_eq!(Curve::parse(&c.name()).unwrap(), c);
+        }
+        assert_eq!(Curve::parse(" Gamma ").unwrap(), Curve::Gamma(2.2));
+        assert_eq!(
+            Curve::parse("filmic").unwrap(),
+            Curve::Filmic(FILMIC_DEFAULT_CONTRAST)
+        );
+        assert!(matches!(
+            Curve::parse("log"),
+            Err(SimError::UnknownCurve(_))
+        ));
+        assert!(Curve::parse("gamma:x").is_err());
+        assert!(matches!(
+            Curve::parse("gamma:-1"),
+            Err(SimError::Parameter(_))
+        ));
+    }
+
+    #[test]
+    fn curves_are_monotone_with_fixed_ends() {
+        for c in curves() {
+            let p = c.prepare().unwrap();
+            assert_eq!(p.forward(0.0, 0), 0.0, "{c:?}");
+            assert_eq!(p.forward(1.0, 0), 1.0, "{c:?}");
+            assert_eq!(p.forward(3.0, 0), 1.0, "{c:?}");
+            assert_eq!(p.forward(-1.0, 0), 0.0, "{c:?}");
+            let mut last = 0.0;
+            for i in 1..=1000 {
+                let y = p.forward(i as f64 / 1000.0, 0);
+                assert!(y >= last, "{c:?} not monotone at {i}");
+                last = y;
+            }
+        }
+    }
+
+    #[test]
+    fn inverse_undoes_forward() {
+        for c in curves() {
+            let p = c.prepare().unwrap();
+            for i in 0..=200 {
+                let x = i as f64 / 200.0;
+                let back = p.inverse(p.forward(x, 0), 0);
+                assert!((back - x).abs() < 1e-9, "{c:?}: x={x} back={back}");
+            }
+        }
+    }
+
+    #[test]
+    fn srgb_matches_the_standard_at_known_points() {
+        let p = Curve::Srgb.prepare().unwrap();
+        // 18% grey encodes to ≈ 0.4614 (118/255); the linear segment joins at 0.0031308 → 0.04045.
+        assert!((p.forward(0.18, 0) - 0.461356).abs() < 1e-5);
+        assert!((p.forward(0.0031308, 0) - 0.04045).abs() < 1e-6);
+        assert!((p.inverse(0.5, 0) - 0.214041).abs() < 1e-5);
+    }
+
+    #[test]
+    fn inverse_response_uses_the_mid_code_gauge() {
+        let r = Curve::Linear.inverse_response(8, 3).unwrap();
+        let lin = Response::linear(8, 3).unwrap();
+        assert_eq!(r.channels(), 3);
+        for (a, b) in r
+            .tables()
+            .iter()
+            .flatten()
+            .zip(lin.tables().iter().flatten())
+        {
+            assert!((a - b).abs() < 1e-12);
+        }
+        let r = Curve::Gamma(2.2).inverse_response(10, 1).unwrap();
+        assert_eq!(r.levels(), 1024);
+        assert!((r.channel(0)[512] - 1.0).abs() < 1e-15);
+        let expect = (1023.0f64 / 512.0).powf(2.2);
+        assert!((r.channel(0)[1023] - expect).abs() < 1e-12);
+        assert_eq!(r.channel(0)[0], 0.0);
+    }
+
+    #[test]
+    fn a_table_curve_reproduces_the_curve_it_came_from() {
+        // Invert the sRGB table: the forward curve of the table matches sRGB at the codes.
+        let table = Curve::Srgb.inverse_response(8, 1).unwrap();
+        let t = Curve::Table(table.clone()).prepare().unwrap();
+        let s = Curve::Srgb.prepare().unwrap();
+        for z in 0..256 {
+            let y = z as f64 / 255.0;
+            let x = s.inverse(y, 0);
+            assert!((t.forward(x, 0) - y).abs() < 1e-9, "code {z}");
+        }
+        // And the table's own inverse response is the table itself.
+        let again = Curve::Table(table.clone()).inverse_response(8, 1).unwrap();
+        for z in 0..256 {
+            assert!((again.channel(0)[z] - table.channel(0)[z]).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn table_curves_are_made_monotone_and_check_channels() {
+        let mut t: Vec<f64> = (0..16).map(|z| z as f64 / 8.0).collect();
+        t[5] = 0.1; // a dip from measurement noise
+        let r = Response::new(4, vec![t.clone(), t.clone(), t]).unwrap();
+        let c = Curve::Table(r);
+        let p = c.prepare().unwrap();
+        let mut last = 0.0;
+        for i in 0..=100 {
+            let y = p.forward(i as f64 / 100.0, 1);
+            assert!(y >= last);
+            last = y;
+        }
+        assert!(c.inverse_response(4, 1).is_err());
+        assert!(c.inverse_response(4, 3).is_ok());
+        assert!(
+            Curve::Table(Response::new(1, vec![vec![0.0, 0.0]]).unwrap())
+                .validate()
+                .is_err()
+        );
+    }
+}
