@@ -1,1 +1,53 @@
-//! (work in progress)
+//! hdrkit image I/O: camera codes (PNG, TIFF, JPEG) with their EXIF exposure, radiance maps
+//! (Radiance `.hdr`, OpenEXR, PFM, float TIFF), and exposure lists.
+//!
+//! - [`read_codes`] / [`write_codes`] / [`write_png8`]: integer camera codes, 8 or 16 bits.
+//! - [`read_exif`]: exposure time, f-number and ISO.
+//! - [`read_radiance`] / [`write_radiance`] / [`write_radiance_with`]: float images by extension;
+//!   [`ensure_finite`] rejects NaN/∞.
+//! - [`exposures`]: `--times` lists, exposure list files, the precedence between them and EXIF,
+//!   and [`load_stack`].
+//! - [`read_response`] / [`write_response`]: inverse response curves as CSV (`code,r,g,b`).
+//! - [`write_atomic`]: every file this crate writes goes through it — a temporary file in the same
+//!   folder, renamed into place only when complete.
+//!
+//! Every error ([`IoError`]) names the file and the problem; malformed input never panics.
+//!
+//! ```no_run
+//! use std::path::Path;
+//! let map = hdrkit_io::read_radiance(Path::new("memorial.hdr"))?;
+//! hdrkit_io::ensure_finite(Path::new("memorial.hdr"), &map)?;
+//! hdrkit_io::write_radiance(Path::new("memorial.exr"), &map)?;
+//! # Ok::<(), hdrkit_io::IoError>(())
+//! ```
+#![deny(missing_docs)]
+
+mod atomic;
+mod codes;
+mod color;
+mod error;
+mod exif;
+pub mod exposures;
+pub mod openexr;
+pub mod pfm;
+mod radiance;
+mod response_csv;
+pub mod rgbe;
+pub mod tiff_float;
+
+pub use atomic::{write_atomic, write_atomic_bytes};
+pub use codes::{read_codes, write_codes, write_png8};
+pub use error::{IoError, Result};
+pub use exif::{read_exif, ExifExposure};
+pub use exposures::{load_stack, parse_times, read_exposure_list, resolve_times};
+pub use radiance::{
+    ensure_finite, read_radiance, write_radiance, write_radiance_with, WriteOptions,
+};
+pub use response_csv::{read_response, write_response};
+
+/// The file extension in lower case ("" when none).
+pub(crate) fn ext_lower(path: &std::path::Path) -> String {
+    path.extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default()
+}
