@@ -35,10 +35,10 @@ pub fn read_radiance(path: &Path) -> Result<Radiance> {
         "tif" | "tiff" => tiff_float::read_tiff_float(path),
         "png" | "jpg" | "jpeg" => {
             let codes = crate::read_codes(path)?;
-            let scale = 1.0 / ((1u32 << codes.bits()) - 1) as f32;
+            let max = ((1u32 << codes.bits()) - 1) as f32;
             let data: Vec<f32> = match codes.data() {
-                CodeData::U8(v) => v.iter().map(|&x| f32::from(x) * scale).collect(),
-                CodeData::U16(v) => v.iter().map(|&x| f32::from(x) * scale).collect(),
+                CodeData::U8(v) => v.iter().map(|&x| f32::from(x) / max).collect(),
+                CodeData::U16(v) => v.iter().map(|&x| f32::from(x) / max).collect(),
             };
             Radiance::from_vec(codes.width(), codes.height(), codes.channels(), data)
                 .map_err(|e| IoError::decode(path, e.to_string()))

@@ -19,7 +19,8 @@
 //!   shift `n` left by 8 more bits each). Whether a scanline is new-style is decided per
 //!   scanline, as Radiance does. Truncated or corrupt data is an error naming the file.
 //! - Decoding: `c = M · 2^(E − 136)` (E = 0 → 0), **without** Ward's `+0.5`: this is what the
-//!   image-rs reference decodings use, and it makes integers and [0,1] codes round-trip exactly.
+//!   image-rs reference decodings use, and values RGBE holds exactly (integers up to 255, …)
+//!   round-trip exactly.
 //!
 //! # Writer
 //! `#?RADIANCE`, `FORMAT=32-bit_rle_rgbe`, `SOFTWARE=hdrkit`, `-Y H +X W`; new-style RLE for
