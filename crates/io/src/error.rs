@@ -23,7 +23,7 @@ pub enum IoError {
     },
     /// A valid file (or a requested output) that hdrkit does not handle; the message contains
     /// the word "unsupported".
-    #[error("{}: unsupported: {msg}", path.display())]
+    #[error("{}: {msg}", path.display())]
     Unsupported {
         /// The file concerned.
         path: PathBuf,

@@ -135,8 +135,9 @@ pub fn resolve_times(
     times: Option<&str>,
     exposures: Option<&Path>,
 ) -> Result<Vec<(PathBuf, f64)>> {
+    // The list is read only when it is used: explicit times for explicit images ignore it.
     let listed = match exposures {
-        Some(list) => {
+        Some(list) if times.is_none() || images.is_empty() => {
             let entries = read_exposure_list(list)?;
             if entries.is_empty() {
                 return Err(IoError::Times(format!(
@@ -146,7 +147,7 @@ pub fn resolve_times(
             }
             Some((list, entries))
         }
-        None => None,
+        _ => None,
     };
     if let Some(t) = times {
         let ts = parse_times(t)?;

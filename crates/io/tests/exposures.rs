@@ -81,6 +81,8 @@ fn precedence_and_matching() {
     // (1) --times wins over everything, in image order.
     let r = resolve_times(&imgs, Some("2, 1/2"), Some(&list)).unwrap();
     assert_eq!(r, vec![(imgs[0].clone(), 2.0), (imgs[1].clone(), 0.5)]);
+    // ... and the list is then not even read.
+    assert!(resolve_times(&imgs, Some("1,2"), Some(Path::new("/nonexistent/list.txt"))).is_ok());
     let e = resolve_times(&imgs, Some("1,2,3"), None).unwrap_err();
     assert!(
         e.to_string()
