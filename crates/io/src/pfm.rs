@@ -157,4 +157,23 @@ mod tests {
         assert!(decode(b"PF 2 2 0\n").is_err());
         assert!(decode(b"P6 2 2 255\n").is_err());
     }
+
+    #[test]
+    fn mutated_files_never_panic() {
+        let img = Radiance::from_vec(5, 4, 3, (0..60).map(|i| i as f32).collect()).unwrap();
+        let base = encode(&img).unwrap();
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        for _ in 0..3000 {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            let mut f = base.clone();
+            let i = (seed as usize) % 16;
+            f[i] = (seed >> 32) as u8;
+            if seed % 3 == 0 {
+                f.truncate((seed >> 40) as usize % f.len());
+            }
+            let _ = decode(&f);
+        }
+    }
 }

@@ -507,4 +507,47 @@ mod tests {
         assert_eq!(out[129], 72);
         assert_eq!(out.len(), 202);
     }
+
+    /// Deterministic mutation fuzzing: decoding damaged files returns, never panics.
+    #[test]
+    fn mutated_files_never_panic() {
+        let img = Radiance::from_vec(
+            20,
+            6,
+            3,
+            (0..360)
+                .map(|i| (i as f32 * 0.1).sin().abs() * 50.0)
+                .collect(),
+        )
+        .unwrap();
+        let mut flat = b"#?RADIANCE\n\n-Y 3 +X 4\n".to_vec();
+        for k in 0..12u8 {
+            let px = if k % 3 == 1 {
+                [1, 1, 1, 2]
+            } else {
+                [k, 7, 9, 130]
+            };
+            flat.extend_from_slice(&px);
+        }
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        };
+        for base in [encode(&img).unwrap(), flat] {
+            for _ in 0..3000 {
+                let mut f = base.clone();
+                for _ in 0..1 + rnd() % 4 {
+                    let i = (rnd() as usize) % f.len();
+                    f[i] = rnd() as u8;
+                }
+                if rnd() % 4 == 0 {
+                    f.truncate((rnd() as usize) % f.len());
+                }
+                let _ = decode(&f);
+            }
+        }
+    }
 }

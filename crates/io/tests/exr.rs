@@ -255,3 +255,27 @@ fn full_resolution_luminance_chroma_is_converted() {
         }
     }
 }
+
+/// Damaged EXR files (bytes changed in the header and data) give errors or images, never a
+/// panic through `read_radiance` (the `exr` crate is wrapped in `catch_unwind`).
+#[test]
+fn mutated_exr_never_panics() {
+    let d = tempfile::tempdir().unwrap();
+    let full = d.path().join("m.exr");
+    write_radiance(&full, &test_image(16, 8, 3)).unwrap();
+    let base = std::fs::read(&full).unwrap();
+    let mut seed = 0x1234_5678_9abc_def1u64;
+    let p = d.path().join("mut.exr");
+    for _ in 0..300 {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        let mut f = base.clone();
+        let i = (seed as usize) % f.len();
+        f[i] = (seed >> 32) as u8;
+        std::fs::write(&p, &f).unwrap();
+        if let Err(e) = read_radiance(&p) {
+            assert!(e.to_string().contains("mut.exr"), "{e}");
+        }
+    }
+}
