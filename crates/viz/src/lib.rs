@@ -1,1 +1,56 @@
-//! (work in progress)
+//! Pictures for hdrkit: response-curve plots and a generic line plot, as `image::RgbImage`.
+//!
+//! - [`plot_response`]: inverse camera responses f⁻¹ per channel (R, G, B in their colours, or one
+//!   grey line), on a log exposure axis, with optional dashed reference curves for comparison.
+//! - [`plot_lines`]: any number of [`Series`] on linear or log axes, for histograms, error curves
+//!   and the like.
+//! - [`encode_png`]: the image as PNG bytes (the CLI writes files through hdrkit-io).
+//!
+//! # How it draws
+//!
+//! Plots are drawn by a small rasterizer in this crate (anti-aliased thick lines from exact
+//! point-to-segment distances, dash patterns measured along the line) with a 5×7 bitmap font
+//! (plus descenders) defined in this crate and scaled by whole pixels. This was chosen over
+//! `plotters` with an embedded TrueType font: it needs no dependency beyond `image` (plotters, a
+//! glyph rasterizer and a font crate would add a dozen crates and megabytes of font data to the
+//! build), needs no system fonts, and gives bit-identical images on every platform, so plots can be
+//! compared in tests. The price is pixel-style text, which stays crisp and legible at the sizes
+//! plots are viewed at.
+//!
+//! ```
+//! use hdrkit_core::Response;
+//! use hdrkit_viz::{encode_png, plot_response, ResponsePlot};
+//!
+//! let r = Response::new(8, vec![(0..256).map(|z| (z as f64 / 128.0).powf(2.2)).collect()]).unwrap();
+//! let img = plot_response(&[("gamma 2.2", &r)], &[], &ResponsePlot::default()).unwrap();
+//! assert_eq!(img.dimensions(), (900, 600));
+//! let png = encode_png(&img).unwrap();
+//! assert_eq!(&png[1..4], b"PNG");
+//! ```
+#![deny(missing_docs)]
+
+mod error;
+mod font;
+mod plot;
+mod raster;
+mod response;
+
+pub use error::{Result, VizError};
+pub use plot::{plot_lines, Axis, LegendPos, LineStyle, PlotOptions, Scale, Series};
+pub use raster::Rgb;
+pub use response::{channel_color, plot_response, response_plot_png, ResponsePlot};
+
+/// Encodes `img` as a PNG (deterministic bytes for the same image).
+pub fn encode_png(img: &image::RgbImage) -> Result<Vec<u8>> {
+    use image::ImageEncoder;
+    let mut buf = Vec::new();
+    image::codecs::png::PngEncoder::new(&mut buf)
+        .write_image(
+            img.as_raw(),
+            img.width(),
+            img.height(),
+            image::ExtendedColorType::Rgb8,
+        )
+        .map_err(|e| VizError::Encode(e.to_string()))?;
+    Ok(buf)
+}
