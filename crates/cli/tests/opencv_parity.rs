@@ -7,17 +7,11 @@ use hdrkit_core::{testdata, Weight};
 use hdrkit_merge::{merge_debevec, MergeParams};
 use hdrkit_tonemap::gamma_minmax;
 
-fn opencv_settings(samples: usize) -> DebevecParams {
-    DebevecParams { samples, lambda: 10.0, sampling: Sampling::Grid, weight: Weight::Triangle, ..Default::default() }
+fn opencv_settings(samples: usize, weight: Weight) -> DebevecParams {
+    DebevecParams { samples, lambda: 10.0, sampling: Sampling::Grid, weight, ..Default::default() }
 }
 
-/// Photo_CalibrateDebevec.regression: max |resp − expected| / resp < 0.25 over all codes and channels.
-#[test]
-fn calibrate_debevec_matches_opencv_expected_curve() {
-    let Some(dir) = testdata::dir("opencv_hdr_testdata") else { return };
-    let stack = common::opencv_stack(&dir, None);
-    let (ours, _) = calibrate_debevec(&stack, &opencv_settings(70)).unwrap();
-    let expected = hdrkit_io::read_response(&dir.join("calibrate/debevec.csv")).unwrap();
+fn max_relative_difference(ours: &hdrkit_core::Response, expected: &hdrkit_core::Response) -> f64 {
     let mut worst: f64 = 0.0;
     for c in 0..3 {
         for z in 0..256 {
@@ -25,8 +19,27 @@ fn calibrate_debevec_matches_opencv_expected_curve() {
             worst = worst.max((a - e).abs() / a);
         }
     }
-    eprintln!("max relative difference to OpenCV's debevec.csv: {worst:.4} (OpenCV 5.1 itself: 0.069)");
-    assert!(worst < 0.25, "max relative difference {worst}");
+    worst
+}
+
+/// Photo_CalibrateDebevec.regression: max |resp − expected| / resp < 0.25 over all codes and
+/// channels, with grid sampling, 70 samples and λ 10.
+///
+/// OpenCV changed its Debevec weight in 2025 (opencv/opencv#27270, for #24966): before, the
+/// never-zero triangle (`calibrate/debevec_older_1a1ce12.csv` is that version's expected curve);
+/// since, a hat that is zero at both ends (`calibrate/debevec.csv`, which cv2 5.1 reproduces to
+/// 0.069). Both are replayed: triangle against the older file, hat against the current one.
+#[test]
+fn calibrate_debevec_matches_opencv_expected_curves() {
+    let Some(dir) = testdata::dir("opencv_hdr_testdata") else { return };
+    let stack = common::opencv_stack(&dir, None);
+    for (weight, file) in [(Weight::Triangle, "calibrate/debevec_older_1a1ce12.csv"), (Weight::Hat, "calibrate/debevec.csv")] {
+        let (ours, _) = calibrate_debevec(&stack, &opencv_settings(70, weight)).unwrap();
+        let expected = hdrkit_io::read_response(&dir.join(file)).unwrap();
+        let worst = max_relative_difference(&ours, &expected);
+        eprintln!("{} weight vs {file}: max relative difference {worst:.4} (limit 0.25)", weight.name());
+        assert!(worst < 0.25, "{} vs {file}: {worst}", weight.name());
+    }
 }
 
 /// Photo_MergeDebevec.regression_depth_consistency: 8-bit and ×257 16-bit stacks give the same map
@@ -59,7 +72,7 @@ fn eight_and_sixteen_bit_stacks_merge_alike() {
 fn sample_count_does_not_change_the_curve() {
     let Some(dir) = testdata::dir("opencv_hdr_testdata") else { return };
     let stack = common::opencv_stack(&dir, Some(&[1, 2, 3, 4, 5]));
-    let curves: Vec<_> = [200, 300, 400].iter().map(|&n| calibrate_debevec(&stack, &opencv_settings(n)).unwrap().0).collect();
+    let curves: Vec<_> = [200, 300, 400].iter().map(|&n| calibrate_debevec(&stack, &opencv_settings(n, Weight::Hat)).unwrap().0).collect();
     for pair in curves.windows(2) {
         let mut worst: f64 = 0.0;
         for c in 0..3 {

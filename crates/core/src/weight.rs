@@ -3,11 +3,13 @@
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub enum Weight {
     /// Debevec & Malik's hat: `z − zmin` below the middle, `zmax − z` above; 0 at both ends
-    /// (seed 002 Eq. 3.9, REFERENCE §1.1).
+    /// (seed 002 Eq. 3.9, REFERENCE §1.1). OpenCV's CalibrateDebevec uses this weight since 2025
+    /// (opencv/opencv#27270); its current expected test curve is reproduced with it.
     #[default]
     Hat,
     /// OpenCV's `triangleWeights`: `z + 1` below the middle, `levels − z` above; never zero
-    /// (range 1..levels/2), so clipped codes still count a little.
+    /// (range 1..levels/2), so clipped codes still count a little. Used by OpenCV's MergeDebevec
+    /// and, before opencv/opencv#27270 (2025), by its CalibrateDebevec.
     Triangle,
 }
 

@@ -22,7 +22,6 @@ pub fn read_response(path: &Path) -> Result<Response> {
     let Some((first_no, first)) = lines.next() else {
         return Err(IoError::decode(path, "empty response file"));
     };
-    let header = first.chars().any(|c| c.is_ascii_alphabetic());
     let split = |l: &str| -> Vec<String> {
         l.split([',', ';', '\t'])
             .map(str::trim)
@@ -30,6 +29,8 @@ pub fn read_response(path: &Path) -> Result<Response> {
             .map(String::from)
             .collect()
     };
+    // A header is a first row whose first field is not a number (`1.2e-07` is a number).
+    let header = split(first).first().is_some_and(|f| f.parse::<f64>().is_err());
     let mut rows: Vec<(usize, Vec<String>)> = Vec::new();
     if !header {
         rows.push((first_no, split(first)));
@@ -150,12 +151,12 @@ mod tests {
         assert_eq!(read_response(&p).unwrap(), r);
         // Headerless OpenCV table: B;G;R with trailing separators.
         let q = dir.path().join("cv.csv");
-        let body: String = (0..256).map(|z| format!("{}; 1; {};\n", 3.0, z)).collect();
+        let body: String = (0..256).map(|z| format!("3.0e-07; 1; {};\n", z)).collect();
         std::fs::write(&q, body).unwrap();
         let r = read_response(&q).unwrap();
         assert_eq!(
             (r.channel(0)[7], r.channel(1)[7], r.channel(2)[7]),
-            (7.0, 1.0, 3.0)
+            (7.0, 1.0, 3.0e-7)
         );
     }
 

@@ -109,7 +109,9 @@ pub fn write_plot(path: &std::path::Path, response: &Response, reference: Option
 pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
     check_output_not_input(&a.output, &a.stack.images)?;
     let stack = a.stack.load()?;
+    let clock = std::time::Instant::now();
     let (response, rep) = calibrate(&stack, &a.calib)?;
+    let calibrate_ms = clock.elapsed().as_secs_f64() * 1e3;
     hdrkit_io::write_response(&a.output, &response)?;
     say(format!("wrote {}", a.output.display()));
     if let Some(plot) = &a.plot {
@@ -127,6 +129,8 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         "output": a.output,
         "plot": a.plot,
         "report": report_json(&rep),
+        "threads": rayon::current_num_threads(),
+        "timing_ms": { "calibrate": calibrate_ms },
         "f_inv_at_mid": (0..response.channels()).map(|c| response.channel(c)[mid]).collect::<Vec<_>>(),
     }));
     Ok(())

@@ -8,6 +8,11 @@ use hdrkit_core::Weight;
 use hdrkit_merge::{merge_debevec, MergeParams};
 use serde_json::json;
 use std::path::PathBuf;
+use std::time::Instant;
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
 
 /// Merge an exposure stack into a radiance map (.hdr, .exr, .pfm or float .tif/.tiff).
 ///
@@ -48,7 +53,10 @@ pub enum Method {
 
 pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
     check_output_not_input(&a.output, &a.stack.images)?;
+    let clock = Instant::now();
     let stack = a.stack.load()?;
+    let decode_ms = ms(clock);
+    let clock = Instant::now();
     let (response, calibration) = match &a.response {
         Some(p) => (hdrkit_io::read_response(p)?, None),
         None => {
@@ -56,12 +64,17 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
             (r, Some(rep))
         }
     };
+    let calibrate_ms = ms(clock);
     let Some(weight) = Weight::parse(&a.calib.weight) else { bail!("unknown weight '{}'", a.calib.weight) };
     let params = MergeParams { weight, shared_weight: a.shared_weight };
     let bar = progress_bar(ctx, stack.height() as u64, "merging");
+    let clock = Instant::now();
     let (radiance, rep) = merge_debevec(&stack, &response, &params, &|d, _| bar.set_position(d))?;
+    let merge_ms = ms(clock);
     bar.finish_and_clear();
+    let clock = Instant::now();
     hdrkit_io::write_radiance_with(&a.output, &radiance, &hdrkit_io::WriteOptions { exr_half: a.half })?;
+    let write_ms = ms(clock);
     say(format!(
         "merged {} exposures ({}x{}) into {}; {} pixels clipped high and {} black in every exposure",
         stack.len(),
@@ -84,6 +97,8 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         "clipped_high": rep.clipped_high,
         "clipped_low": rep.clipped_low,
         "calibration": calibration.as_ref().map(report_json),
+        "threads": rayon::current_num_threads(),
+        "timing_ms": { "decode": decode_ms, "calibrate": calibrate_ms, "merge": merge_ms, "write": write_ms },
     }));
     Ok(())
 }

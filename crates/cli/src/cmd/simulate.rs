@@ -5,7 +5,6 @@ use anyhow::{Context, Result};
 use clap::Args as ClapArgs;
 use hdrkit_simulate::{auto_times, Bracketing, Camera, Curve, Scene};
 use serde_json::json;
-use std::io::Write;
 use std::path::PathBuf;
 
 /// Render an exposure stack from a known radiance map through a virtual camera.
