@@ -11,7 +11,7 @@
 //! many samples, instead of OpenCV's dense `(N·P + levels) × (levels + N)` float32 SVD.
 
 use crate::error::{CalibrateError, Result};
-use crate::sampling::{select_samples, Sampling};
+use crate::sampling::{observe, select_samples, Sampling};
 use hdrkit_core::{ExposureStack, Response, Weight};
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
@@ -25,15 +25,17 @@ pub struct DebevecParams {
     pub samples: usize,
     /// Smoothness weight λ. Default 10 (as OpenCV; the paper leaves it to the user).
     pub lambda: f64,
-    /// Where the samples come from. Default seeded random (the paper picks pixels by hand;
-    /// OpenCV's default is the grid).
+    /// Where the samples come from. Default: 3×3 patches at seeded random positions, whose mean
+    /// codes average out sensor noise and quantisation (the paper picks single pixels by hand;
+    /// OpenCV's default is the single-pixel grid). See docs/RESULTS.md for how the choices compare.
     pub sampling: Sampling,
     /// Weight of the data and smoothness terms. Default the paper's hat; OpenCV uses its
     /// never-zero triangle.
     pub weight: Weight,
-    /// Code resolution of the solve, in bits (1..=12). Deeper stacks are binned to this many levels
-    /// and the curve is interpolated back to their depth: the dense solve grows with levels², and
-    /// `N(P−1) > levels` samples are needed. Default 8.
+    /// Code resolution of the solve, in bits (1..=12). Codes of deeper stacks map linearly onto
+    /// this many levels (fractional levels interpolate g) and the curve is interpolated back to
+    /// their depth: the dense solve grows with levels², and `N(P−1) > levels` samples are needed.
+    /// Default 8.
     pub solve_bits: u8,
 }
 
@@ -42,7 +44,7 @@ impl Default for DebevecParams {
         DebevecParams {
             samples: 200,
             lambda: 10.0,
-            sampling: Sampling::Random { seed: 0 },
+            sampling: Sampling::default(),
             weight: Weight::Hat,
             solve_bits: 8,
         }
@@ -56,7 +58,8 @@ pub struct DebevecReport {
     pub samples: usize,
     /// Code levels of the solve.
     pub solve_levels: usize,
-    /// Per channel: observations that are neither black (0) nor clipped (max code).
+    /// Per channel: observations that are neither black (0) nor clipped (max code) nor patches
+    /// touching such a pixel.
     pub usable_observations: Vec<usize>,
     /// Per channel: root-mean-square of the weighted data residual `w·(g − ln E − ln t)`, divided
     /// by the mean weight (so it reads in natural-log units).
@@ -67,58 +70,63 @@ pub struct DebevecReport {
 ///
 /// The result maps the stack's codes (its own bit depth) to relative exposure with f⁻¹(mid) = 1,
 /// where mid is the middle solve level (code 128 at 8 bits).
-pub fn calibrate_debevec(stack: &ExposureStack, p: &DebevecParams) -> Result<(Response, DebevecReport)> {
+pub fn calibrate_debevec(
+    stack: &ExposureStack,
+    p: &DebevecParams,
+) -> Result<(Response, DebevecReport)> {
     if !(p.lambda.is_finite() && p.lambda >= 0.0) {
-        return Err(CalibrateError::Parameter(format!("lambda must be ≥ 0, got {}", p.lambda)));
+        return Err(CalibrateError::Parameter(format!(
+            "lambda must be ≥ 0, got {}",
+            p.lambda
+        )));
     }
     if !(1..=12).contains(&p.solve_bits) {
-        return Err(CalibrateError::Parameter(format!("solve bits must be 1..=12, got {}", p.solve_bits)));
+        return Err(CalibrateError::Parameter(format!(
+            "solve bits must be 1..=12, got {}",
+            p.solve_bits
+        )));
     }
     let bits = stack.bits();
     let solve_bits = bits.min(p.solve_bits);
     let levels = 1usize << solve_bits;
-    let points = select_samples(p.sampling, p.samples, stack.width(), stack.height())?;
+    let samples = select_samples(p.sampling, p.samples, stack)?;
     let log_t: Vec<f64> = stack.times().iter().map(|t| t.ln()).collect();
-    let code_max = ((1u32 << bits) - 1) as f64;
-    let to_level = |c: u16| -> usize {
-        if solve_bits == bits {
-            c as usize
-        } else {
-            (c as f64 * (levels - 1) as f64 / code_max).round() as usize
-        }
-    };
+    // Codes of deeper stacks map onto the solve levels linearly (fractional levels interpolate g).
+    let to_level = (levels - 1) as f64 / ((1u32 << bits) - 1) as f64;
     let weights = p.weight.table(levels);
+    let top = (levels - 1) as f64;
 
     let per_channel: Vec<Result<(Vec<f64>, usize, f64)>> = (0..stack.channels())
         .into_par_iter()
         .map(|c| {
-            // levels_of[i][j]: solve level of sample i in frame j.
-            let obs: Vec<Vec<usize>> = points
-                .iter()
-                .map(|&px| stack.frames().iter().map(|f| to_level(f.image.code(px, c))).collect())
+            let obs: Vec<Vec<Option<f64>>> = observe(stack, &samples, c)
+                .into_iter()
+                .map(|o| o.into_iter().map(|v| v.map(|v| v * to_level)).collect())
                 .collect();
-            let usable = obs.iter().flatten().filter(|&&z| z > 0 && z < levels - 1).count();
+            let usable_of = |o: &[Option<f64>]| -> Vec<f64> { o.iter().flatten().copied().filter(|&v| v > 0.0 && v < top).collect() };
+            let usable: usize = obs.iter().map(|o| usable_of(o).len()).sum();
             let informative = obs.iter().any(|o| {
-                let mut u = o.iter().filter(|&&z| z > 0 && z < levels - 1);
-                u.next().is_some_and(|&a| u.any(|&b| b != a))
+                let u = usable_of(o);
+                u.iter().any(|&a| u.iter().any(|&b| (a - b).abs() >= 1.0))
             });
             if !informative {
                 return Err(CalibrateError::Degenerate(format!(
-                    "channel {c}: no sample pixel changes code between exposures without being black or \
+                    "channel {c}: no sample changes code between exposures without being black or \
                      clipped ({usable} usable observations of {}); is the stack all black, all white, \
                      or one exposure repeated?",
                     obs.len() * log_t.len()
                 )));
             }
-            let g = solve_channel(&obs, &log_t, &weights, p.lambda)?;
-            let rms = rms_residual(&obs, &log_t, &weights, &g);
+            let rows = data_rows(&obs, &log_t, &weights);
+            let g = solve_channel(&rows, &weights, p.lambda)?;
+            let rms = rms_residual(&rows, &g);
             Ok((g, usable, rms))
         })
         .collect();
 
     let mut tables = Vec::new();
     let mut report = DebevecReport {
-        samples: points.len(),
+        samples: samples.points.len(),
         solve_levels: levels,
         usable_observations: vec![],
         rms_log_residual: vec![],
@@ -133,27 +141,73 @@ pub fn calibrate_debevec(stack: &ExposureStack, p: &DebevecParams) -> Result<(Re
     Ok((response, report))
 }
 
-/// Solves for g over `levels` codes with g(levels/2) = 0.
-fn solve_channel(obs: &[Vec<usize>], log_t: &[f64], w: &[f64], lambda: f64) -> Result<Vec<f64>> {
+/// One observation of a sample: `w·[(1−a)·g(lo) + a·g(lo+1)] − w·ln E = w·ln t`.
+struct Obs {
+    lo: usize,
+    a: f64,
+    w: f64,
+    log_t: f64,
+}
+
+/// Data rows per sample: fractional level `v` interpolates g between its two neighbours and takes
+/// the interpolated weight. Observations of zero weight are dropped.
+fn data_rows(obs: &[Vec<Option<f64>>], log_t: &[f64], w: &[f64]) -> Vec<Vec<Obs>> {
+    let levels = w.len();
+    obs.iter()
+        .map(|o| {
+            o.iter()
+                .zip(log_t)
+                .filter_map(|(v, &lt)| {
+                    let v = (*v)?;
+                    let lo = (v.floor() as usize).min(levels - 2);
+                    let a = v - lo as f64;
+                    let wv = w[lo] * (1.0 - a) + w[lo + 1] * a;
+                    (wv > 0.0).then_some(Obs {
+                        lo,
+                        a,
+                        w: wv,
+                        log_t: lt,
+                    })
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// Solves for g over the levels of `w` with g(levels/2) = 0.
+fn solve_channel(rows: &[Vec<Obs>], w: &[f64], lambda: f64) -> Result<Vec<f64>> {
     let levels = w.len();
     let mid = levels / 2;
     let mut m = DMatrix::<f64>::zeros(levels, levels);
     let mut b = DVector::<f64>::zeros(levels);
-    let mut u = Vec::with_capacity(log_t.len());
-    for o in obs {
-        // Row per exposure: w·g(z) − w·lnE = w·ln t. Eliminate lnE (diagonal block D = Σ w²).
-        let d: f64 = o.iter().map(|&z| w[z] * w[z]).sum();
+    let mut u: Vec<(usize, f64)> = Vec::new();
+    for sample in rows {
+        // Rows r_k (over g) with −w_k on ln E. Eliminating ln E (diagonal block D = Σ w²) leaves
+        // M += Σ r_k r_kᵀ − u uᵀ / D and b += Σ r_k w_k ln t_k − u s / D, with u = Σ w_k r_k and
+        // s = Σ w_k² ln t_k.
+        let d: f64 = sample.iter().map(|o| o.w * o.w).sum();
         if d == 0.0 {
             continue;
         }
-        let s: f64 = o.iter().zip(log_t).map(|(&z, lt)| w[z] * w[z] * lt).sum();
+        let s: f64 = sample.iter().map(|o| o.w * o.w * o.log_t).sum();
         u.clear();
-        u.extend(o.iter().map(|&z| (z, w[z] * w[z])));
-        for (&(za, wa), lt) in u.iter().zip(log_t) {
-            m[(za, za)] += wa;
-            b[za] += wa * lt - wa * s / d;
-            for &(zb, wb) in &u {
-                m[(za, zb)] -= wa * wb / d;
+        for o in sample {
+            let taps = [(o.lo, o.w * (1.0 - o.a)), (o.lo + 1, o.w * o.a)];
+            for &(i, ci) in &taps {
+                if ci == 0.0 {
+                    continue;
+                }
+                b[i] += ci * o.w * o.log_t;
+                for &(j, cj) in &taps {
+                    m[(i, j)] += ci * cj;
+                }
+                u.push((i, ci * o.w));
+            }
+        }
+        for &(i, ui) in &u {
+            b[i] -= ui * s / d;
+            for &(j, uj) in &u {
+                m[(i, j)] -= ui * uj / d;
             }
         }
     }
@@ -183,23 +237,30 @@ fn solve_channel(obs: &[Vec<usize>], log_t: &[f64], w: &[f64], lambda: f64) -> R
         g[z] = x[i];
     }
     if g.iter().any(|v| !v.is_finite()) {
-        return Err(CalibrateError::Degenerate("the solve produced non-finite values".into()));
+        return Err(CalibrateError::Degenerate(
+            "the solve produced non-finite values".into(),
+        ));
     }
     Ok(g)
 }
 
-fn rms_residual(obs: &[Vec<usize>], log_t: &[f64], w: &[f64], g: &[f64]) -> f64 {
+fn rms_residual(rows: &[Vec<Obs>], g: &[f64]) -> f64 {
     let (mut sum, mut wsum, mut n) = (0.0, 0.0, 0usize);
-    for o in obs {
-        let d: f64 = o.iter().map(|&z| w[z] * w[z]).sum();
+    let gi = |o: &Obs| g[o.lo] * (1.0 - o.a) + g[o.lo + 1] * o.a;
+    for sample in rows {
+        let d: f64 = sample.iter().map(|o| o.w * o.w).sum();
         if d == 0.0 {
             continue;
         }
-        let ln_e = o.iter().zip(log_t).map(|(&z, lt)| w[z] * w[z] * (g[z] - lt)).sum::<f64>() / d;
-        for (&z, lt) in o.iter().zip(log_t) {
-            let r = w[z] * (g[z] - ln_e - lt);
+        let ln_e = sample
+            .iter()
+            .map(|o| o.w * o.w * (gi(o) - o.log_t))
+            .sum::<f64>()
+            / d;
+        for o in sample {
+            let r = o.w * (gi(o) - ln_e - o.log_t);
             sum += r * r;
-            wsum += w[z];
+            wsum += o.w;
             n += 1;
         }
     }
@@ -223,11 +284,18 @@ mod tests {
             .map(|&t| {
                 let data = (0..w * h)
                     .map(|i| {
-                        let e = 10f64.powf(-2.5 + 3.0 * (i % w) as f64 / w as f64 + 0.3 * (i / w) as f64 / h as f64);
+                        let e = 10f64.powf(
+                            -2.5 + 3.0 * (i % w) as f64 / w as f64
+                                + 0.3 * (i / w) as f64 / h as f64,
+                        );
                         ((e * t).min(1.0).powf(1.0 / gamma) * 255.0).round() as u8
                     })
                     .collect();
-                Frame { image: CodeImage::from_u8(w, h, 1, data).unwrap(), time: t, name: format!("t{t}") }
+                Frame {
+                    image: CodeImage::from_u8(w, h, 1, data).unwrap(),
+                    time: t,
+                    name: format!("t{t}"),
+                }
             })
             .collect();
         ExposureStack::new(frames).unwrap()
@@ -236,13 +304,22 @@ mod tests {
     #[test]
     fn recovers_a_gamma_curve() {
         let stack = gamma_stack(2.2);
-        let p = DebevecParams { samples: 400, lambda: 5.0, ..Default::default() };
+        let p = DebevecParams {
+            samples: 400,
+            lambda: 5.0,
+            ..Default::default()
+        };
         let (r, rep) = calibrate_debevec(&stack, &p).unwrap();
         assert_eq!(r.channel(0)[128], 1.0);
         let truth = |z: usize| (z as f64 / 255.0).powf(2.2) / (128.0f64 / 255.0).powf(2.2);
         for z in 20..=240 {
             let rel = r.channel(0)[z] / truth(z) - 1.0;
-            assert!(rel.abs() < 0.05, "code {z}: {} vs {} ({rel})", r.channel(0)[z], truth(z));
+            assert!(
+                rel.abs() < 0.05,
+                "code {z}: {} vs {} ({rel})",
+                r.channel(0)[z],
+                truth(z)
+            );
         }
         assert!(rep.rms_log_residual[0] < 0.05, "{rep:?}");
     }
@@ -251,9 +328,17 @@ mod tests {
     fn all_black_stack_is_degenerate() {
         let frames = [1.0, 2.0, 4.0]
             .iter()
-            .map(|&t| Frame { image: CodeImage::from_u8(8, 8, 1, vec![0; 64]).unwrap(), time: t, name: "b".into() })
+            .map(|&t| Frame {
+                image: CodeImage::from_u8(8, 8, 1, vec![0; 64]).unwrap(),
+                time: t,
+                name: "b".into(),
+            })
             .collect();
-        let e = calibrate_debevec(&ExposureStack::new(frames).unwrap(), &DebevecParams::default()).unwrap_err();
+        let e = calibrate_debevec(
+            &ExposureStack::new(frames).unwrap(),
+            &DebevecParams::default(),
+        )
+        .unwrap_err();
         assert!(e.to_string().contains("all black"), "{e}");
     }
 }

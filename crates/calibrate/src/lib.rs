@@ -11,4 +11,4 @@ pub mod sampling;
 
 pub use debevec::{calibrate_debevec, DebevecParams, DebevecReport};
 pub use error::{CalibrateError, Result};
-pub use sampling::{select_samples, Sampling};
+pub use sampling::{observe, select_samples, Samples, Sampling};

@@ -16,7 +16,10 @@ impl Ctx {
     /// Prints the JSON summary when `--json` was given.
     pub fn emit(&self, value: serde_json::Value) {
         if self.json {
-            println!("{}", serde_json::to_string_pretty(&value).unwrap_or_default());
+            println!(
+                "{}",
+                serde_json::to_string_pretty(&value).unwrap_or_default()
+            );
         }
     }
 }
@@ -48,14 +51,22 @@ impl StackArgs {
         if self.images.is_empty() && self.exposures.is_none() {
             anyhow::bail!("no images given: pass IMAGES... or --exposures FILE");
         }
-        let list = hdrkit_io::resolve_times(&self.images, self.times.as_deref(), self.exposures.as_deref())?;
+        let list = hdrkit_io::resolve_times(
+            &self.images,
+            self.times.as_deref(),
+            self.exposures.as_deref(),
+        )?;
         Ok(hdrkit_io::load_stack(&list)?)
     }
 }
 
 /// A progress bar on stderr, drawn only when stderr is a terminal and `--json` is off.
 pub fn progress_bar(ctx: &Ctx, total: u64, what: &str) -> ProgressBar {
-    let target = if ctx.json { ProgressDrawTarget::hidden() } else { ProgressDrawTarget::stderr() };
+    let target = if ctx.json {
+        ProgressDrawTarget::hidden()
+    } else {
+        ProgressDrawTarget::stderr()
+    };
     let bar = ProgressBar::with_draw_target(Some(total), target);
     bar.set_style(
         ProgressStyle::with_template("{msg:>10} [{bar:40}] {pos}/{len} {elapsed}")
@@ -70,7 +81,10 @@ pub fn progress_bar(ctx: &Ctx, total: u64, what: &str) -> ProgressBar {
 pub fn check_output_not_input(out: &Path, inputs: &[PathBuf]) -> Result<()> {
     let canon = |p: &Path| std::fs::canonicalize(p).ok();
     if let Some(o) = canon(out) {
-        if inputs.iter().any(|i| canon(i).as_deref() == Some(o.as_path())) {
+        if inputs
+            .iter()
+            .any(|i| canon(i).as_deref() == Some(o.as_path()))
+        {
             anyhow::bail!("{}: output would overwrite an input", out.display());
         }
     }
@@ -81,7 +95,10 @@ pub fn check_output_not_input(out: &Path, inputs: &[PathBuf]) -> Result<()> {
 pub fn read_radiance(path: &Path, allow_non_finite: bool) -> Result<hdrkit_core::Radiance> {
     let mut img = hdrkit_io::read_radiance(path)?;
     if allow_non_finite {
-        img.data_mut().iter_mut().filter(|v| !v.is_finite()).for_each(|v| *v = 0.0);
+        img.data_mut()
+            .iter_mut()
+            .filter(|v| !v.is_finite())
+            .for_each(|v| *v = 0.0);
     } else if let Err(e) = hdrkit_io::ensure_finite(path, &img) {
         anyhow::bail!("{e} (pass --allow-non-finite to treat such values as 0)");
     }

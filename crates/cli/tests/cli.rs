@@ -4,7 +4,11 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn hdrkit(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_hdrkit")).args(args).current_dir(cwd).output().unwrap()
+    Command::new(env!("CARGO_BIN_EXE_hdrkit"))
+        .args(args)
+        .current_dir(cwd)
+        .output()
+        .unwrap()
 }
 
 fn stderr(o: &Output) -> String {
@@ -15,8 +19,21 @@ fn stderr(o: &Output) -> String {
 fn simulated(dir: &Path) -> PathBuf {
     let out = dir.join("sim");
     let o = hdrkit(
-        &["simulate", "--scene", "window", "--width", "160", "--height", "120", "--frames", "5", "--seed", "3", "--out",
-          out.to_str().unwrap()],
+        &[
+            "simulate",
+            "--scene",
+            "window",
+            "--width",
+            "160",
+            "--height",
+            "120",
+            "--frames",
+            "5",
+            "--seed",
+            "3",
+            "--out",
+            out.to_str().unwrap(),
+        ],
         dir,
     );
     assert!(o.status.success(), "{}", stderr(&o));
@@ -36,7 +53,13 @@ fn assert_fails(o: &Output, needles: &[&str], out: Option<&Path>) {
     }
     let leftovers: Vec<_> = out
         .and_then(|p| p.parent())
-        .map(|d| std::fs::read_dir(d).unwrap().flatten().filter(|e| e.file_name().to_string_lossy().contains(".tmp")).collect())
+        .map(|d| {
+            std::fs::read_dir(d)
+                .unwrap()
+                .flatten()
+                .filter(|e| e.file_name().to_string_lossy().contains(".tmp"))
+                .collect()
+        })
         .unwrap_or_default();
     assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
 }
@@ -50,8 +73,26 @@ fn pinned_commands_work_and_speak_json() {
     let resp = d.join("response.csv");
     let plot = d.join("curve.png");
     let o = hdrkit(
-        &["--json", "calibrate", "--method", "debevec", "--samples", "150", "--lambda", "10", "--sampling", "grid",
-          "--weight", "triangle", "--exposures", list.to_str().unwrap(), "-o", resp.to_str().unwrap(), "--plot", plot.to_str().unwrap()],
+        &[
+            "--json",
+            "calibrate",
+            "--method",
+            "debevec",
+            "--samples",
+            "150",
+            "--lambda",
+            "10",
+            "--sampling",
+            "grid",
+            "--weight",
+            "triangle",
+            "--exposures",
+            list.to_str().unwrap(),
+            "-o",
+            resp.to_str().unwrap(),
+            "--plot",
+            plot.to_str().unwrap(),
+        ],
         d,
     );
     assert!(o.status.success(), "{}", stderr(&o));
@@ -64,8 +105,18 @@ fn pinned_commands_work_and_speak_json() {
     for ext in ["hdr", "exr", "pfm", "tiff"] {
         let out = d.join(format!("out.{ext}"));
         let o = hdrkit(
-            &["--json", "merge", "--method", "debevec", "--response", resp.to_str().unwrap(), "--exposures",
-              list.to_str().unwrap(), "-o", out.to_str().unwrap()],
+            &[
+                "--json",
+                "merge",
+                "--method",
+                "debevec",
+                "--response",
+                resp.to_str().unwrap(),
+                "--exposures",
+                list.to_str().unwrap(),
+                "-o",
+                out.to_str().unwrap(),
+            ],
             d,
         );
         assert!(o.status.success(), "{ext}: {}", stderr(&o));
@@ -74,11 +125,27 @@ fn pinned_commands_work_and_speak_json() {
         let info = hdrkit(&["--json", "info", out.to_str().unwrap()], d);
         assert!(info.status.success(), "{}", stderr(&info));
         let j: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
-        assert_eq!((j["width"].as_u64(), j["height"].as_u64(), j["channels"].as_u64()), (Some(160), Some(120), Some(3)));
-        assert!(j["dynamic_range_stops_full"].as_f64().unwrap() > 10.0, "{j}");
+        assert_eq!(
+            (
+                j["width"].as_u64(),
+                j["height"].as_u64(),
+                j["channels"].as_u64()
+            ),
+            (Some(160), Some(120), Some(3))
+        );
+        assert!(
+            j["dynamic_range_stops_full"].as_f64().unwrap() > 10.0,
+            "{j}"
+        );
     }
     // Merge without --response calibrates first; IMAGES with --times.
-    let frames: Vec<String> = (0..5).map(|i| sim.join(format!("frame_{i:02}.png")).to_string_lossy().into_owned()).collect();
+    let frames: Vec<String> = (0..5)
+        .map(|i| {
+            sim.join(format!("frame_{i:02}.png"))
+                .to_string_lossy()
+                .into_owned()
+        })
+        .collect();
     let times: Vec<String> = std::fs::read_to_string(&list)
         .unwrap()
         .lines()
@@ -86,13 +153,30 @@ fn pinned_commands_work_and_speak_json() {
         .map(|l| l.split_whitespace().nth(1).unwrap().to_string())
         .collect();
     let out = d.join("self.exr");
-    let mut args = vec!["merge".to_string(), "--times".into(), times.join(","), "-o".into(), out.to_string_lossy().into()];
+    let mut args = vec![
+        "merge".to_string(),
+        "--times".into(),
+        times.join(","),
+        "-o".into(),
+        out.to_string_lossy().into(),
+    ];
     args.extend(frames.iter().cloned());
     let o = hdrkit(&args.iter().map(String::as_str).collect::<Vec<_>>(), d);
     assert!(o.status.success(), "{}", stderr(&o));
 
     let png = d.join("tm.png");
-    let o = hdrkit(&["--json", "tonemap", "--operator", "reinhard", out.to_str().unwrap(), "-o", png.to_str().unwrap()], d);
+    let o = hdrkit(
+        &[
+            "--json",
+            "tonemap",
+            "--operator",
+            "reinhard",
+            out.to_str().unwrap(),
+            "-o",
+            png.to_str().unwrap(),
+        ],
+        d,
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert!(j["parameters"]["log_average"].as_f64().unwrap() > 0.0);
@@ -103,9 +187,18 @@ fn pinned_commands_work_and_speak_json() {
 fn demo_writes_its_outputs() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("demo");
-    let o = hdrkit(&["--json", "demo", "--out", out.to_str().unwrap()], tmp.path());
+    let o = hdrkit(
+        &["--json", "demo", "--out", out.to_str().unwrap()],
+        tmp.path(),
+    );
     assert!(o.status.success(), "{}", stderr(&o));
-    for f in ["response.csv", "response.png", "memorial.exr", "memorial.hdr", "memorial.png"] {
+    for f in [
+        "response.csv",
+        "response.png",
+        "memorial.exr",
+        "memorial.hdr",
+        "memorial.png",
+    ] {
         assert!(out.join(f).is_file(), "{f} missing");
     }
     let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
@@ -117,36 +210,82 @@ fn bad_input_fails_clearly_and_leaves_nothing() {
     let tmp = tempfile::tempdir().unwrap();
     let d = tmp.path();
     let sim = simulated(d);
-    let f = |i: usize| sim.join(format!("frame_{i:02}.png")).to_string_lossy().into_owned();
+    let f = |i: usize| {
+        sim.join(format!("frame_{i:02}.png"))
+            .to_string_lossy()
+            .into_owned()
+    };
     let out = d.join("out.exr");
     let o_s = out.to_str().unwrap();
 
     // Images of different sizes.
     let small = d.join("small.png");
     hdrkit_io::write_png8(&small, 4, 4, 3, &[100u8; 48]).unwrap();
-    let o = hdrkit(&["merge", "--times", "1,2", &f(0), small.to_str().unwrap(), "-o", o_s], d);
+    let o = hdrkit(
+        &[
+            "merge",
+            "--times",
+            "1,2",
+            &f(0),
+            small.to_str().unwrap(),
+            "-o",
+            o_s,
+        ],
+        d,
+    );
     assert_fails(&o, &["small.png", "4x4"], Some(&out));
 
     // Missing file.
-    let o = hdrkit(&["merge", "--times", "1,2", &f(0), "nope.png", "-o", o_s], d);
+    let o = hdrkit(
+        &["merge", "--times", "1,2", &f(0), "nope.png", "-o", o_s],
+        d,
+    );
     assert_fails(&o, &["nope.png"], Some(&out));
 
     // Truncated PNG.
     let bytes = std::fs::read(f(1)).unwrap();
     let trunc = d.join("trunc.png");
     std::fs::write(&trunc, &bytes[..bytes.len() / 2]).unwrap();
-    let o = hdrkit(&["merge", "--times", "1,2", &f(0), trunc.to_str().unwrap(), "-o", o_s], d);
+    let o = hdrkit(
+        &[
+            "merge",
+            "--times",
+            "1,2",
+            &f(0),
+            trunc.to_str().unwrap(),
+            "-o",
+            o_s,
+        ],
+        d,
+    );
     assert_fails(&o, &["trunc.png"], Some(&out));
 
     // Truncated .hdr.
     let hdr = d.join("full.hdr");
-    let o = hdrkit(&["merge", "--exposures", sim.join("exposures.txt").to_str().unwrap(), "-o", hdr.to_str().unwrap()], d);
+    let o = hdrkit(
+        &[
+            "merge",
+            "--exposures",
+            sim.join("exposures.txt").to_str().unwrap(),
+            "-o",
+            hdr.to_str().unwrap(),
+        ],
+        d,
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     let bytes = std::fs::read(&hdr).unwrap();
     let trunc_hdr = d.join("trunc.hdr");
     std::fs::write(&trunc_hdr, &bytes[..bytes.len() / 2]).unwrap();
     let png = d.join("tm.png");
-    let o = hdrkit(&["tonemap", trunc_hdr.to_str().unwrap(), "-o", png.to_str().unwrap()], d);
+    let o = hdrkit(
+        &[
+            "tonemap",
+            trunc_hdr.to_str().unwrap(),
+            "-o",
+            png.to_str().unwrap(),
+        ],
+        d,
+    );
     assert_fails(&o, &["trunc.hdr"], Some(&png));
 
     // Zero and negative exposure times.
@@ -172,10 +311,32 @@ fn bad_input_fails_clearly_and_leaves_nothing() {
         let b = d.join(format!("{name}_b.png"));
         hdrkit_io::write_png8(&a, 32, 32, 3, &vec![v; 32 * 32 * 3]).unwrap();
         hdrkit_io::write_png8(&b, 32, 32, 3, &vec![v; 32 * 32 * 3]).unwrap();
-        let o = hdrkit(&["merge", "--times", "1,2", a.to_str().unwrap(), b.to_str().unwrap(), "-o", o_s], d);
+        let o = hdrkit(
+            &[
+                "merge",
+                "--times",
+                "1,2",
+                a.to_str().unwrap(),
+                b.to_str().unwrap(),
+                "-o",
+                o_s,
+            ],
+            d,
+        );
         assert_fails(&o, &[&format!("{name}_a.png"), "clipped"], Some(&out));
         let csv = d.join("r.csv");
-        let o = hdrkit(&["calibrate", "--times", "1,2", a.to_str().unwrap(), b.to_str().unwrap(), "-o", csv.to_str().unwrap()], d);
+        let o = hdrkit(
+            &[
+                "calibrate",
+                "--times",
+                "1,2",
+                a.to_str().unwrap(),
+                b.to_str().unwrap(),
+                "-o",
+                csv.to_str().unwrap(),
+            ],
+            d,
+        );
         assert_fails(&o, &["cannot calibrate"], Some(&csv));
     }
 
@@ -186,7 +347,10 @@ fn bad_input_fails_clearly_and_leaves_nothing() {
         img.data_mut()[5] = bad;
         hdrkit_io::write_radiance(&p, &img).unwrap();
         let png = d.join("nan.png");
-        let o = hdrkit(&["tonemap", p.to_str().unwrap(), "-o", png.to_str().unwrap()], d);
+        let o = hdrkit(
+            &["tonemap", p.to_str().unwrap(), "-o", png.to_str().unwrap()],
+            d,
+        );
         assert_fails(&o, &[name, "non-finite"], Some(&png));
         let o = hdrkit(&["info", p.to_str().unwrap()], d);
         assert_fails(&o, &[name, "non-finite"], None);

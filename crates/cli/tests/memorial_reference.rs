@@ -13,13 +13,26 @@ const OPENCV_FIGURE: f64 = 0.1864;
 
 #[test]
 fn our_pipeline_is_no_worse_than_opencv_on_memorial() {
-    let Some(dir) = testdata::dir("debevec_memorial") else { return };
+    let Some(dir) = testdata::dir("debevec_memorial") else {
+        return;
+    };
     let list = hdrkit_io::read_exposure_list(&dir.join("exposures.txt")).unwrap();
     let stack = hdrkit_io::load_stack(&list).unwrap();
-    let reference = hdrkit_io::read_radiance(&dir.join("memorial.hdr")).unwrap();
+    // Decoded as the peer script decodes it, so the figure is the script's.
+    let reference =
+        common::rgbe_centred(&hdrkit_io::read_radiance(&dir.join("memorial.hdr")).unwrap());
     let (response, _) = calibrate_debevec(&stack, &DebevecParams::default()).unwrap();
-    let (map, _) = merge_debevec(&stack, &response, &MergeParams::default(), &hdrkit_core::no_progress).unwrap();
+    let (map, _) = merge_debevec(
+        &stack,
+        &response,
+        &MergeParams::default(),
+        &hdrkit_core::no_progress,
+    )
+    .unwrap();
     let ours = common::memorial_figure(&map, &reference, &stack);
     eprintln!("memorial median |log2| error: hdrkit {ours:.4}, OpenCV {OPENCV_FIGURE}");
-    assert!(ours <= OPENCV_FIGURE, "hdrkit {ours} vs OpenCV {OPENCV_FIGURE}");
+    assert!(
+        ours <= OPENCV_FIGURE,
+        "hdrkit {ours} vs OpenCV {OPENCV_FIGURE}"
+    );
 }

@@ -8,7 +8,13 @@ use hdrkit_merge::{merge_debevec, MergeParams};
 use hdrkit_tonemap::gamma_minmax;
 
 fn opencv_settings(samples: usize, weight: Weight) -> DebevecParams {
-    DebevecParams { samples, lambda: 10.0, sampling: Sampling::Grid, weight, ..Default::default() }
+    DebevecParams {
+        samples,
+        lambda: 10.0,
+        sampling: Sampling::Grid,
+        weight,
+        ..Default::default()
+    }
 }
 
 fn max_relative_difference(ours: &hdrkit_core::Response, expected: &hdrkit_core::Response) -> f64 {
@@ -31,13 +37,21 @@ fn max_relative_difference(ours: &hdrkit_core::Response, expected: &hdrkit_core:
 /// 0.069). Both are replayed: triangle against the older file, hat against the current one.
 #[test]
 fn calibrate_debevec_matches_opencv_expected_curves() {
-    let Some(dir) = testdata::dir("opencv_hdr_testdata") else { return };
+    let Some(dir) = testdata::dir("opencv_hdr_testdata") else {
+        return;
+    };
     let stack = common::opencv_stack(&dir, None);
-    for (weight, file) in [(Weight::Triangle, "calibrate/debevec_older_1a1ce12.csv"), (Weight::Hat, "calibrate/debevec.csv")] {
+    for (weight, file) in [
+        (Weight::Triangle, "calibrate/debevec_older_1a1ce12.csv"),
+        (Weight::Hat, "calibrate/debevec.csv"),
+    ] {
         let (ours, _) = calibrate_debevec(&stack, &opencv_settings(70, weight)).unwrap();
         let expected = hdrkit_io::read_response(&dir.join(file)).unwrap();
         let worst = max_relative_difference(&ours, &expected);
-        eprintln!("{} weight vs {file}: max relative difference {worst:.4} (limit 0.25)", weight.name());
+        eprintln!(
+            "{} weight vs {file}: max relative difference {worst:.4} (limit 0.25)",
+            weight.name()
+        );
         assert!(worst < 0.25, "{} vs {file}: {worst}", weight.name());
     }
 }
@@ -47,7 +61,9 @@ fn calibrate_debevec_matches_opencv_expected_curves() {
 /// on the same images, then merge) and for the linear response OpenCV's test uses.
 #[test]
 fn eight_and_sixteen_bit_stacks_merge_alike() {
-    let Some(dir) = testdata::dir("opencv_hdr_testdata") else { return };
+    let Some(dir) = testdata::dir("opencv_hdr_testdata") else {
+        return;
+    };
     let s8 = common::opencv_stack(&dir, None);
     let s16 = common::widen_to_16(&s8);
     let p = DebevecParams::default();
@@ -60,7 +76,12 @@ fn eight_and_sixteen_bit_stacks_merge_alike() {
         let (h8, _) = merge_debevec(&s8, a, &m, &hdrkit_core::no_progress).unwrap();
         let (h16, _) = merge_debevec(&s16, b, &m, &hdrkit_core::no_progress).unwrap();
         let (t8, t16) = (gamma_minmax(&h8, 1.0), gamma_minmax(&h16, 1.0));
-        let worst = t8.data().iter().zip(t16.data()).map(|(x, y)| (x - y).abs()).fold(0.0f32, f32::max);
+        let worst = t8
+            .data()
+            .iter()
+            .zip(t16.data())
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0f32, f32::max);
         eprintln!("{what} response: max |8-bit − 16-bit| after Tonemap = {worst:e}");
         assert!(worst <= 2e-2, "{what}: {worst}");
     }
@@ -70,9 +91,18 @@ fn eight_and_sixteen_bit_stacks_merge_alike() {
 /// samples agree within 5 over codes 15..239 (consecutive pairs).
 #[test]
 fn sample_count_does_not_change_the_curve() {
-    let Some(dir) = testdata::dir("opencv_hdr_testdata") else { return };
+    let Some(dir) = testdata::dir("opencv_hdr_testdata") else {
+        return;
+    };
     let stack = common::opencv_stack(&dir, Some(&[1, 2, 3, 4, 5]));
-    let curves: Vec<_> = [200, 300, 400].iter().map(|&n| calibrate_debevec(&stack, &opencv_settings(n, Weight::Hat)).unwrap().0).collect();
+    let curves: Vec<_> = [200, 300, 400]
+        .iter()
+        .map(|&n| {
+            calibrate_debevec(&stack, &opencv_settings(n, Weight::Hat))
+                .unwrap()
+                .0
+        })
+        .collect();
     for pair in curves.windows(2) {
         let mut worst: f64 = 0.0;
         for c in 0..3 {

@@ -10,8 +10,14 @@ use hdrkit_simulate::{auto_times, Bracketing, Camera, Curve, Scene};
 #[test]
 fn noisy_srgb_stack_recovers_response_and_radiance() {
     let truth = Scene::Window.render(480, 360, 3).unwrap();
-    let camera = Camera { curve: Curve::Srgb, bits: 8, seed: 42, ..Camera::default() };
-    let times = auto_times(&truth, 8, &camera, &Bracketing::default()).unwrap();
+    let camera = Camera {
+        curve: Curve::Srgb,
+        bits: 8,
+        seed: 42,
+        ..Camera::default()
+    };
+    // 12 exposures over the scene's 25 stops: about 2.3 stops apart, a typical bracket.
+    let times = auto_times(&truth, 12, &camera, &Bracketing::default()).unwrap();
     let stack = camera.stack(&truth, &times).unwrap();
 
     let (response, report) = calibrate_debevec(&stack, &DebevecParams::default()).unwrap();
@@ -20,8 +26,17 @@ fn noisy_srgb_stack_recovers_response_and_radiance() {
     eprintln!("response: max relative error over codes 10..245 = {err:.4}; {report:?}");
     assert!(err < 0.05, "response error {err}");
 
-    let (map, rep) = merge_debevec(&stack, &response, &MergeParams::default(), &hdrkit_core::no_progress).unwrap();
+    let (map, rep) = merge_debevec(
+        &stack,
+        &response,
+        &MergeParams::default(),
+        &hdrkit_core::no_progress,
+    )
+    .unwrap();
     let med = common::median_rel_error(&map, &truth, |_| true);
-    eprintln!("radiance: median relative error = {med:.4}; clipped {} / {}", rep.clipped_high, rep.clipped_low);
+    eprintln!(
+        "radiance: median relative error = {med:.4}; clipped {} / {}",
+        rep.clipped_high, rep.clipped_low
+    );
     assert!(med < 0.03, "median relative radiance error {med}");
 }

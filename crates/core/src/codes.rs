@@ -54,13 +54,27 @@ pub struct CodeImage {
 
 impl CodeImage {
     /// Wraps code values; fails when sizes disagree, `bits` is outside 1..=16, or a code exceeds `2^bits − 1`.
-    pub fn new(width: usize, height: usize, channels: usize, bits: u8, data: CodeData) -> Result<Self> {
+    pub fn new(
+        width: usize,
+        height: usize,
+        channels: usize,
+        bits: u8,
+        data: CodeData,
+    ) -> Result<Self> {
         let expected = width * height * channels;
         if data.len() != expected || channels == 0 {
-            return Err(CoreError::BufferSize { width, height, channels, expected, got: data.len() });
+            return Err(CoreError::BufferSize {
+                width,
+                height,
+                channels,
+                expected,
+                got: data.len(),
+            });
         }
         if !(1..=16).contains(&bits) || (matches!(data, CodeData::U8(_)) && bits > 8) {
-            return Err(CoreError::BitDepth(format!("bit depth {bits} does not fit this code storage")));
+            return Err(CoreError::BitDepth(format!(
+                "bit depth {bits} does not fit this code storage"
+            )));
         }
         let max = data.max();
         if u32::from(max) >= 1u32 << bits {
@@ -69,7 +83,13 @@ impl CodeImage {
                 (1u32 << bits) - 1
             )));
         }
-        Ok(CodeImage { width, height, channels, bits, data })
+        Ok(CodeImage {
+            width,
+            height,
+            channels,
+            bits,
+            data,
+        })
     }
 
     /// An 8-bit image from interleaved bytes.

@@ -15,7 +15,12 @@ pub type Radiance = Image<f32>;
 impl<T: Copy + Default> Image<T> {
     /// A zero-filled (default-filled) image.
     pub fn new(width: usize, height: usize, channels: usize) -> Self {
-        Image { width, height, channels, data: vec![T::default(); width * height * channels] }
+        Image {
+            width,
+            height,
+            channels,
+            data: vec![T::default(); width * height * channels],
+        }
     }
 }
 
@@ -24,9 +29,20 @@ impl<T> Image<T> {
     pub fn from_vec(width: usize, height: usize, channels: usize, data: Vec<T>) -> Result<Self> {
         let expected = width * height * channels;
         if data.len() != expected || channels == 0 {
-            return Err(CoreError::BufferSize { width, height, channels, expected, got: data.len() });
+            return Err(CoreError::BufferSize {
+                width,
+                height,
+                channels,
+                expected,
+                got: data.len(),
+            });
         }
-        Ok(Image { width, height, channels, data })
+        Ok(Image {
+            width,
+            height,
+            channels,
+            data,
+        })
     }
 
     /// Width in pixels.
@@ -92,7 +108,11 @@ impl Radiance {
                 .map(|p| 0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2])
                 .collect(),
             1 => self.data.clone(),
-            c => self.data.chunks_exact(c).map(|p| p.iter().sum::<f32>() / c as f32).collect(),
+            c => self
+                .data
+                .chunks_exact(c)
+                .map(|p| p.iter().sum::<f32>() / c as f32)
+                .collect(),
         }
     }
 

@@ -15,7 +15,9 @@ impl Response {
     /// Builds a response from one table per channel, each `2^bits` long, finite and non-negative.
     pub fn new(bits: u8, channels: Vec<Vec<f64>>) -> Result<Self> {
         if !(1..=16).contains(&bits) {
-            return Err(CoreError::BitDepth(format!("response bit depth {bits} is outside 1..=16")));
+            return Err(CoreError::BitDepth(format!(
+                "response bit depth {bits} is outside 1..=16"
+            )));
         }
         if channels.is_empty() {
             return Err(CoreError::Response("response has no channels".into()));
@@ -112,7 +114,11 @@ mod tests {
 
     #[test]
     fn resampling_8_to_16_bits_hits_the_x257_codes_exactly() {
-        let r = Response::new(8, vec![(0..256).map(|z| ((z as f64) / 255.0).powf(2.2)).collect()]).unwrap();
+        let r = Response::new(
+            8,
+            vec![(0..256).map(|z| ((z as f64) / 255.0).powf(2.2)).collect()],
+        )
+        .unwrap();
         let r16 = r.resample(16).unwrap();
         for z in 0..256 {
             assert!((r16.channel(0)[z * 257] - r.channel(0)[z]).abs() < 1e-12);

@@ -23,7 +23,10 @@ impl ExposureStack {
     /// Validates the frames; every error names the offending frame.
     pub fn new(frames: Vec<Frame>) -> Result<Self> {
         if frames.len() < 2 {
-            let which = frames.first().map(|f| format!(" ({})", f.name)).unwrap_or_default();
+            let which = frames
+                .first()
+                .map(|f| format!(" ({})", f.name))
+                .unwrap_or_default();
             return Err(CoreError::Stack(format!(
                 "an exposure stack needs at least 2 images, got {}{which}",
                 frames.len()
@@ -69,7 +72,10 @@ impl ExposureStack {
             }
         }
         for (i, f) in frames.iter().enumerate() {
-            if let Some(g) = frames[..i].iter().find(|g| (g.time - f.time).abs() <= 1e-9 * f.time) {
+            if let Some(g) = frames[..i]
+                .iter()
+                .find(|g| (g.time - f.time).abs() <= 1e-9 * f.time)
+            {
                 return Err(CoreError::Stack(format!(
                     "{}: exposure time {} s is the same as that of {}; each image needs its own exposure",
                     f.name, f.time, g.name
@@ -122,16 +128,26 @@ mod tests {
     use super::*;
 
     fn frame(w: usize, t: f64, name: &str) -> Frame {
-        Frame { image: CodeImage::from_u8(w, 2, 1, vec![7; w * 2]).unwrap(), time: t, name: name.into() }
+        Frame {
+            image: CodeImage::from_u8(w, 2, 1, vec![7; w * 2]).unwrap(),
+            time: t,
+            name: name.into(),
+        }
     }
 
     #[test]
     fn errors_name_the_frame() {
-        let e = ExposureStack::new(vec![frame(2, 1.0, "a.png"), frame(3, 2.0, "b.png")]).unwrap_err();
+        let e =
+            ExposureStack::new(vec![frame(2, 1.0, "a.png"), frame(3, 2.0, "b.png")]).unwrap_err();
         assert!(e.to_string().contains("b.png"), "{e}");
-        let e = ExposureStack::new(vec![frame(2, 1.0, "a.png"), frame(2, 0.0, "b.png")]).unwrap_err();
-        assert!(e.to_string().contains("b.png") && e.to_string().contains("positive"), "{e}");
-        let e = ExposureStack::new(vec![frame(2, 1.0, "a.png"), frame(2, 1.0, "b.png")]).unwrap_err();
+        let e =
+            ExposureStack::new(vec![frame(2, 1.0, "a.png"), frame(2, 0.0, "b.png")]).unwrap_err();
+        assert!(
+            e.to_string().contains("b.png") && e.to_string().contains("positive"),
+            "{e}"
+        );
+        let e =
+            ExposureStack::new(vec![frame(2, 1.0, "a.png"), frame(2, 1.0, "b.png")]).unwrap_err();
         assert!(e.to_string().contains("same"), "{e}");
         let e = ExposureStack::new(vec![frame(2, 1.0, "a.png")]).unwrap_err();
         assert!(e.to_string().contains("a.png"), "{e}");

@@ -43,7 +43,11 @@ fn percentiles_sorted(v: &[f32], ps: &[f64]) -> Option<Vec<f64>> {
 /// Dynamic range of the positive finite values between two percentiles, as (low, high, stops).
 /// Stops = log2(high / low). `None` when there are no positive values.
 pub fn dynamic_range(values: &[f32], low_pct: f64, high_pct: f64) -> Option<(f64, f64, f64)> {
-    let mut v: Vec<f32> = values.iter().copied().filter(|x| x.is_finite() && *x > 0.0).collect();
+    let mut v: Vec<f32> = values
+        .iter()
+        .copied()
+        .filter(|x| x.is_finite() && *x > 0.0)
+        .collect();
     let r = percentiles_sorted(sort(&mut v), &[low_pct, high_pct])?;
     Some((r[0], r[1], (r[1] / r[0]).log2()))
 }

@@ -9,12 +9,17 @@ use std::path::PathBuf;
 pub fn dir(sub: &str) -> Option<PathBuf> {
     let root = std::env::var_os("HDRKIT_DATA")
         .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data")));
+        .unwrap_or_else(|| {
+            PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data"))
+        });
     let d = root.join(sub);
     if d.is_dir() {
         Some(d)
     } else {
-        eprintln!("SKIPPED: test data {} is absent (set HDRKIT_DATA to ../shared/data)", d.display());
+        eprintln!(
+            "SKIPPED: test data {} is absent (set HDRKIT_DATA to ../shared/data)",
+            d.display()
+        );
         None
     }
 }

@@ -67,7 +67,10 @@ mod tests {
     #[test]
     fn hat_matches_the_paper_at_8_bits() {
         let w = Weight::Hat.table(256);
-        assert_eq!((w[0], w[1], w[127], w[128], w[254], w[255]), (0.0, 1.0, 127.0, 127.0, 1.0, 0.0));
+        assert_eq!(
+            (w[0], w[1], w[127], w[128], w[254], w[255]),
+            (0.0, 1.0, 127.0, 127.0, 1.0, 0.0)
+        );
     }
 
     #[test]

@@ -30,7 +30,9 @@ pub fn read_response(path: &Path) -> Result<Response> {
             .collect()
     };
     // A header is a first row whose first field is not a number (`1.2e-07` is a number).
-    let header = split(first).first().is_some_and(|f| f.parse::<f64>().is_err());
+    let header = split(first)
+        .first()
+        .is_some_and(|f| f.parse::<f64>().is_err());
     let mut rows: Vec<(usize, Vec<String>)> = Vec::new();
     if !header {
         rows.push((first_no, split(first)));

@@ -46,8 +46,12 @@ pub fn merge_debevec(
     let (w, h, ch) = (stack.width(), stack.height(), stack.channels());
     let ln_t: Vec<f32> = stack.times().iter().map(|t| t.ln() as f32).collect();
     let times = stack.times();
-    let shortest = (0..times.len()).min_by(|&a, &b| times[a].total_cmp(&times[b])).unwrap_or(0);
-    let longest = (0..times.len()).max_by(|&a, &b| times[a].total_cmp(&times[b])).unwrap_or(0);
+    let shortest = (0..times.len())
+        .min_by(|&a, &b| times[a].total_cmp(&times[b]))
+        .unwrap_or(0);
+    let longest = (0..times.len())
+        .max_by(|&a, &b| times[a].total_cmp(&times[b]))
+        .unwrap_or(0);
     let mut out = Image::<f32>::new(w, h, ch);
     let done = AtomicU64::new(0);
     let row_len = w * ch;
@@ -62,8 +66,12 @@ pub fn merge_debevec(
                 den.fill(0.0);
                 for (frame, &lt) in stack.frames().iter().zip(&ln_t) {
                     with_row(&frame.image, y, |row| match row {
-                        RowRef::U8(r) => accumulate(r, ch, &tables, lt, params.shared_weight, num, den),
-                        RowRef::U16(r) => accumulate(r, ch, &tables, lt, params.shared_weight, num, den),
+                        RowRef::U8(r) => {
+                            accumulate(r, ch, &tables, lt, params.shared_weight, num, den)
+                        }
+                        RowRef::U16(r) => {
+                            accumulate(r, ch, &tables, lt, params.shared_weight, num, den)
+                        }
                     });
                 }
                 let fallback = Fallback {
@@ -82,7 +90,11 @@ pub fn merge_debevec(
             },
         )
         .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
-    let report = MergeReport { pixels: w * h, clipped_high: counts.0, clipped_low: counts.1 };
+    let report = MergeReport {
+        pixels: w * h,
+        clipped_high: counts.0,
+        clipped_low: counts.1,
+    };
     Ok((out, report))
 }
 
@@ -99,7 +111,12 @@ fn accumulate<T: Code>(
 ) {
     let l = t.levels;
     if ch == 1 || !shared {
-        for (k, ((&z, n), d)) in codes.iter().zip(num.iter_mut()).zip(den.iter_mut()).enumerate() {
+        for (k, ((&z, n), d)) in codes
+            .iter()
+            .zip(num.iter_mut())
+            .zip(den.iter_mut())
+            .enumerate()
+        {
             let i = (k % ch) * l + z.index();
             let wv = t.weight[i];
             *n += wv * (t.ln_f[i] - ln_t);
@@ -107,7 +124,11 @@ fn accumulate<T: Code>(
         }
     } else {
         let inv = 1.0 / ch as f32;
-        for ((px, n), d) in codes.chunks_exact(ch).zip(num.chunks_exact_mut(ch)).zip(den.chunks_exact_mut(ch)) {
+        for ((px, n), d) in codes
+            .chunks_exact(ch)
+            .zip(num.chunks_exact_mut(ch))
+            .zip(den.chunks_exact_mut(ch))
+        {
             let mut wsum = 0.0;
             for (c, &z) in px.iter().enumerate() {
                 wsum += t.weight[c * l + z.index()];
@@ -133,7 +154,14 @@ struct Fallback<'a> {
 }
 
 /// Writes exp(num/den), applying the clipped-everywhere policy; returns (clipped high, clipped low) pixels.
-fn finish_row(out: &mut [f32], num: &[f32], den: &[f32], ch: usize, y: usize, fb: &Fallback) -> (usize, usize) {
+fn finish_row(
+    out: &mut [f32],
+    num: &[f32],
+    den: &[f32],
+    ch: usize,
+    y: usize,
+    fb: &Fallback,
+) -> (usize, usize) {
     let (mut high, mut low) = (0, 0);
     let w = out.len() / ch;
     let l = fb.tables.levels;
@@ -173,8 +201,15 @@ mod tests {
         let frames = times
             .iter()
             .map(|&t| {
-                let data = e.iter().map(|&v| ((v * t / 2.0).min(1.0) * 255.0).round() as u8).collect();
-                Frame { image: CodeImage::from_u8(e.len(), 1, 1, data).unwrap(), time: t, name: format!("{t}") }
+                let data = e
+                    .iter()
+                    .map(|&v| ((v * t / 2.0).min(1.0) * 255.0).round() as u8)
+                    .collect();
+                Frame {
+                    image: CodeImage::from_u8(e.len(), 1, 1, data).unwrap(),
+                    time: t,
+                    name: format!("{t}"),
+                }
             })
             .collect();
         ExposureStack::new(frames).unwrap()
@@ -186,7 +221,13 @@ mod tests {
         let e = [0.01, 0.1, 0.5, 1.0, 3.0, 10.0];
         let stack = stack_from(&e, &[0.1, 0.4, 1.6, 6.4]);
         let resp = Response::linear(8, 1).unwrap();
-        let (out, rep) = merge_debevec(&stack, &resp, &MergeParams::default(), &hdrkit_core::no_progress).unwrap();
+        let (out, rep) = merge_debevec(
+            &stack,
+            &resp,
+            &MergeParams::default(),
+            &hdrkit_core::no_progress,
+        )
+        .unwrap();
         for (o, &v) in out.data().iter().zip(&e) {
             let rel = (*o as f64 * 2.0 * 128.0 / 255.0) / v - 1.0;
             assert!(rel.abs() < 0.05, "{o} vs {v}");
@@ -200,9 +241,19 @@ mod tests {
         let times = [0.1, 0.4];
         let stack = stack_from(&e, &times);
         let resp = Response::linear(8, 1).unwrap();
-        let (out, rep) = merge_debevec(&stack, &resp, &MergeParams::default(), &hdrkit_core::no_progress).unwrap();
+        let (out, rep) = merge_debevec(
+            &stack,
+            &resp,
+            &MergeParams::default(),
+            &hdrkit_core::no_progress,
+        )
+        .unwrap();
         assert_eq!((rep.clipped_high, rep.clipped_low), (1, 1));
-        assert!((out.data()[0] - (255.0 / 128.0) / 0.1).abs() < 1e-4, "{:?}", out.data());
+        assert!(
+            (out.data()[0] - (255.0 / 128.0) / 0.1).abs() < 1e-4,
+            "{:?}",
+            out.data()
+        );
         assert_eq!(out.data()[1], 0.0); // f⁻¹(0) = 0 for the linear curve
     }
 }

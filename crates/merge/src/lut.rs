@@ -16,7 +16,9 @@ pub(crate) struct Tables {
 
 impl Tables {
     pub fn new(stack: &ExposureStack, response: &Response, weight: Weight) -> Result<Tables> {
-        let r = response.resample(stack.bits())?.with_channels(stack.channels())?;
+        let r = response
+            .resample(stack.bits())?
+            .with_channels(stack.channels())?;
         let levels = stack.levels();
         let w = weight.table(levels);
         let (mut ln_f, mut lin, mut wt) = (vec![], vec![], vec![]);
@@ -28,7 +30,12 @@ impl Tables {
                 wt.push(if usable { w[z] as f32 } else { 0.0 });
             }
         }
-        Ok(Tables { levels, ln_f, lin, weight: wt })
+        Ok(Tables {
+            levels,
+            ln_f,
+            lin,
+            weight: wt,
+        })
     }
 }
 

@@ -18,7 +18,11 @@ impl Encoding {
     /// Encodes one display-linear value in [0, 1].
     #[inline]
     pub fn apply(&self, x: f32) -> f32 {
-        let x = if x.is_finite() { x.clamp(0.0, 1.0) } else { 0.0 };
+        let x = if x.is_finite() {
+            x.clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
         match *self {
             Encoding::Srgb => {
                 if x <= 0.003_130_8 {
@@ -37,11 +41,17 @@ impl Encoding {
 pub fn encode_u8(img: &Radiance, enc: Encoding) -> Vec<u8> {
     // 4096-entry table over [0, 1]: exact enough for 8-bit output and avoids powf per value.
     const N: usize = 4096;
-    let lut: Vec<u8> = (0..=N).map(|i| (enc.apply(i as f32 / N as f32) * 255.0).round() as u8).collect();
+    let lut: Vec<u8> = (0..=N)
+        .map(|i| (enc.apply(i as f32 / N as f32) * 255.0).round() as u8)
+        .collect();
     img.data()
         .par_iter()
         .map(|&v| {
-            let x = if v.is_finite() { v.clamp(0.0, 1.0) } else { 0.0 };
+            let x = if v.is_finite() {
+                v.clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
             lut[(x * N as f32).round() as usize]
         })
         .collect()

@@ -12,12 +12,19 @@ pub fn gamma_minmax(img: &Radiance, gamma: f32) -> Radiance {
         .data()
         .par_iter()
         .map(|&v| (finite(v), finite(v)))
-        .reduce(|| (f32::INFINITY, f32::NEG_INFINITY), |a, b| (a.0.min(b.0), a.1.max(b.1)));
+        .reduce(
+            || (f32::INFINITY, f32::NEG_INFINITY),
+            |a, b| (a.0.min(b.0), a.1.max(b.1)),
+        );
     let range = hi - lo;
     let inv_g = 1.0 / gamma;
     let mut out = img.clone();
     out.data_mut().par_iter_mut().for_each(|v| {
-        let x = if range > 0.0 { (finite(*v) - lo) / range } else { 0.0 };
+        let x = if range > 0.0 {
+            (finite(*v) - lo) / range
+        } else {
+            0.0
+        };
         *v = x.powf(inv_g);
     });
     out

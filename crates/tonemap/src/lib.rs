@@ -18,13 +18,20 @@ pub use reinhard::{reinhard_global, ReinhardParams, ReinhardReport};
 
 /// Replaces each pixel's luminance `l_in` by `l_out`, keeping colour ratios (saturation 1):
 /// `C_out = C_in · l_out / l_in`. Grey images are written directly.
-pub(crate) fn apply_luminance(img: &hdrkit_core::Radiance, l_in: &[f32], l_out: &[f32]) -> hdrkit_core::Radiance {
+pub(crate) fn apply_luminance(
+    img: &hdrkit_core::Radiance,
+    l_in: &[f32],
+    l_out: &[f32],
+) -> hdrkit_core::Radiance {
     use rayon::prelude::*;
     let ch = img.channels();
     let mut out = img.clone();
-    out.data_mut().par_chunks_mut(ch).zip(l_in.par_iter().zip(l_out.par_iter())).for_each(|(px, (&li, &lo))| {
-        let s = if li > 0.0 { lo / li } else { 0.0 };
-        px.iter_mut().for_each(|v| *v = (*v * s).max(0.0));
-    });
+    out.data_mut()
+        .par_chunks_mut(ch)
+        .zip(l_in.par_iter().zip(l_out.par_iter()))
+        .for_each(|(px, (&li, &lo))| {
+            let s = if li > 0.0 { lo / li } else { 0.0 };
+            px.iter_mut().for_each(|v| *v = (*v * s).max(0.0));
+        });
     out
 }

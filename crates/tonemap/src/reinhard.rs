@@ -22,7 +22,11 @@ pub struct ReinhardParams {
 
 impl Default for ReinhardParams {
     fn default() -> Self {
-        ReinhardParams { key: 0.18, white: None, delta: 1e-6 }
+        ReinhardParams {
+            key: 0.18,
+            white: None,
+            delta: 1e-6,
+        }
     }
 }
 
@@ -38,13 +42,24 @@ pub struct ReinhardReport {
 /// `L = (a/L̄_w)·L_w`, `L_d = L(1 + L/L_white²)/(1 + L)`, colours scaled with the luminance.
 /// Non-finite and negative luminances are treated as 0.
 pub fn reinhard_global(img: &Radiance, p: &ReinhardParams) -> (Radiance, ReinhardReport) {
-    let lum: Vec<f32> = img.luminance().into_iter().map(|l| if l.is_finite() { l.max(0.0) } else { 0.0 }).collect();
+    let lum: Vec<f32> = img
+        .luminance()
+        .into_iter()
+        .map(|l| if l.is_finite() { l.max(0.0) } else { 0.0 })
+        .collect();
     let n = lum.len().max(1) as f64;
-    let log_sum: f64 = lum.par_iter().map(|&l| (p.delta as f64 + l as f64).ln()).sum();
+    let log_sum: f64 = lum
+        .par_iter()
+        .map(|&l| (p.delta as f64 + l as f64).ln())
+        .sum();
     let log_average = (log_sum / n).exp();
     let scale = p.key as f64 / log_average;
     let max_scaled = lum.par_iter().copied().reduce(|| 0.0, f32::max) as f64 * scale;
-    let white = p.white.map(f64::from).unwrap_or(max_scaled).max(f64::MIN_POSITIVE);
+    let white = p
+        .white
+        .map(f64::from)
+        .unwrap_or(max_scaled)
+        .max(f64::MIN_POSITIVE);
     let inv_w2 = 1.0 / (white * white);
     let out_l: Vec<f32> = lum
         .par_iter()
@@ -53,7 +68,10 @@ pub fn reinhard_global(img: &Radiance, p: &ReinhardParams) -> (Radiance, Reinhar
             (s * (1.0 + s * inv_w2) / (1.0 + s)) as f32
         })
         .collect();
-    (apply_luminance(img, &lum, &out_l), ReinhardReport { log_average, white })
+    (
+        apply_luminance(img, &lum, &out_l),
+        ReinhardReport { log_average, white },
+    )
 }
 
 #[cfg(test)]
@@ -64,12 +82,22 @@ mod tests {
     fn log_average_maps_to_the_key_and_max_to_white() {
         // Luminances 1, 4, 16 (grey): log-average 4.
         let img = Radiance::from_vec(3, 1, 1, vec![1.0, 4.0, 16.0]).unwrap();
-        let (out, rep) = reinhard_global(&img, &ReinhardParams { delta: 0.0, ..Default::default() });
+        let (out, rep) = reinhard_global(
+            &img,
+            &ReinhardParams {
+                delta: 0.0,
+                ..Default::default()
+            },
+        );
         assert!((rep.log_average - 4.0).abs() < 1e-6);
         let a = 0.18f64;
         let w = 16.0 * a / 4.0;
         let expect_mid = a * (1.0 + a / (w * w)) / (1.0 + a);
-        assert!((out.data()[1] as f64 - expect_mid).abs() < 1e-6, "{:?}", out.data());
+        assert!(
+            (out.data()[1] as f64 - expect_mid).abs() < 1e-6,
+            "{:?}",
+            out.data()
+        );
         assert!((out.data()[2] - 1.0).abs() < 1e-6);
     }
 

@@ -50,10 +50,14 @@ pub struct CalibArgs {
     /// Smoothness weight λ.
     #[arg(long, default_value_t = 10.0)]
     pub lambda: f64,
-    /// Sample layout: grid (OpenCV's) or random (seeded).
-    #[arg(long, default_value = "random", value_parser = ["grid", "random"])]
+    /// Samples: patches (mean codes of smooth (2r+1)² patches at random positions: averages out
+    /// noise), random (single pixels) or grid (single pixels on OpenCV's grid).
+    #[arg(long, default_value = "patches", value_parser = ["patches", "random", "grid"])]
     pub sampling: String,
-    /// Seed of random sampling.
+    /// Patch half-width r for --sampling patches.
+    #[arg(long, default_value_t = 1, value_name = "R")]
+    pub patch_radius: usize,
+    /// Seed of random and patch sampling.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Code weight: hat (Debevec & Malik, 0 at both ends) or triangle (OpenCV, never 0).
@@ -66,10 +70,22 @@ impl CalibArgs {
     pub fn params(&self) -> Result<DebevecParams> {
         let sampling = match self.sampling.as_str() {
             "grid" => Sampling::Grid,
-            _ => Sampling::Random { seed: self.seed },
+            "random" => Sampling::Random { seed: self.seed },
+            _ => Sampling::Patches {
+                seed: self.seed,
+                radius: self.patch_radius,
+            },
         };
-        let Some(weight) = Weight::parse(&self.weight) else { bail!("unknown weight '{}'", self.weight) };
-        Ok(DebevecParams { samples: self.samples, lambda: self.lambda, sampling, weight, ..Default::default() })
+        let Some(weight) = Weight::parse(&self.weight) else {
+            bail!("unknown weight '{}'", self.weight)
+        };
+        Ok(DebevecParams {
+            samples: self.samples,
+            lambda: self.lambda,
+            sampling,
+            weight,
+            ..Default::default()
+        })
     }
 }
 
@@ -77,11 +93,13 @@ impl CalibArgs {
 pub fn calibrate(stack: &ExposureStack, args: &CalibArgs) -> Result<(Response, DebevecReport)> {
     let p = args.params()?;
     let names: Vec<&str> = stack.frames().iter().map(|f| f.name.as_str()).collect();
-    let (r, rep) = calibrate_debevec(stack, &p).with_context(|| format!("calibrating {}", names.join(", ")))?;
+    let (r, rep) = calibrate_debevec(stack, &p)
+        .with_context(|| format!("calibrating {}", names.join(", ")))?;
     say(format!(
-        "calibrated {} exposures with Debevec-Malik: {} samples, λ {}, {} weight; rms log residual {}",
+        "calibrated {} exposures with Debevec-Malik: {} {} samples, λ {}, {} weight; rms log residual {}",
         stack.len(),
         rep.samples,
+        p.sampling.name(),
         p.lambda,
         p.weight.name(),
         rep.rms_log_residual.iter().map(|v| format!("{v:.4}")).collect::<Vec<_>>().join("/")
@@ -100,7 +118,11 @@ pub fn report_json(rep: &DebevecReport) -> serde_json::Value {
 }
 
 /// Writes the response plot.
-pub fn write_plot(path: &std::path::Path, response: &Response, reference: Option<&Response>) -> Result<()> {
+pub fn write_plot(
+    path: &std::path::Path,
+    response: &Response,
+    reference: Option<&Response>,
+) -> Result<()> {
     let png = hdrkit_viz::response_plot_png(response, reference)?;
     hdrkit_io::write_atomic_bytes(path, &png)?;
     Ok(())
@@ -115,7 +137,11 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
     hdrkit_io::write_response(&a.output, &response)?;
     say(format!("wrote {}", a.output.display()));
     if let Some(plot) = &a.plot {
-        let reference = a.reference.as_deref().map(hdrkit_io::read_response).transpose()?;
+        let reference = a
+            .reference
+            .as_deref()
+            .map(hdrkit_io::read_response)
+            .transpose()?;
         write_plot(plot, &response, reference.as_ref())?;
         say(format!("wrote {}", plot.display()));
     }
@@ -134,4 +160,18 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         "f_inv_at_mid": (0..response.channels()).map(|c| response.channel(c)[mid]).collect::<Vec<_>>(),
     }));
     Ok(())
+}
+
+impl Default for CalibArgs {
+    /// The command-line defaults.
+    fn default() -> Self {
+        CalibArgs {
+            samples: 200,
+            lambda: 10.0,
+            sampling: "patches".into(),
+            patch_radius: 1,
+            seed: 0,
+            weight: "hat".into(),
+        }
+    }
 }

@@ -12,12 +12,36 @@ use std::path::PathBuf;
 /// Six exposures of Debevec's Memorial Church (OpenCV's test stack, every third frame; see
 /// crates/cli/assets/memorial/SOURCE.md), with their times in seconds.
 const SAMPLE: [(&str, &[u8], f64); 6] = [
-    ("memorial00.png", include_bytes!("../../assets/memorial/memorial00.png"), 32.0),
-    ("memorial03.png", include_bytes!("../../assets/memorial/memorial03.png"), 4.0),
-    ("memorial06.png", include_bytes!("../../assets/memorial/memorial06.png"), 0.5),
-    ("memorial09.png", include_bytes!("../../assets/memorial/memorial09.png"), 1.0 / 16.0),
-    ("memorial12.png", include_bytes!("../../assets/memorial/memorial12.png"), 1.0 / 128.0),
-    ("memorial15.png", include_bytes!("../../assets/memorial/memorial15.png"), 1.0 / 1024.0),
+    (
+        "memorial00.png",
+        include_bytes!("../../assets/memorial/memorial00.png"),
+        32.0,
+    ),
+    (
+        "memorial03.png",
+        include_bytes!("../../assets/memorial/memorial03.png"),
+        4.0,
+    ),
+    (
+        "memorial06.png",
+        include_bytes!("../../assets/memorial/memorial06.png"),
+        0.5,
+    ),
+    (
+        "memorial09.png",
+        include_bytes!("../../assets/memorial/memorial09.png"),
+        1.0 / 16.0,
+    ),
+    (
+        "memorial12.png",
+        include_bytes!("../../assets/memorial/memorial12.png"),
+        1.0 / 128.0,
+    ),
+    (
+        "memorial15.png",
+        include_bytes!("../../assets/memorial/memorial15.png"),
+        1.0 / 1024.0,
+    ),
 ];
 
 /// Run the whole pipeline on a small real exposure stack embedded in hdrkit: calibrate the
@@ -33,7 +57,8 @@ pub struct Args {
 
 pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
     let input = a.out.join("input");
-    std::fs::create_dir_all(&input).with_context(|| format!("{}: cannot create folder", input.display()))?;
+    std::fs::create_dir_all(&input)
+        .with_context(|| format!("{}: cannot create folder", input.display()))?;
     let mut list = Vec::new();
     for (name, bytes, t) in SAMPLE {
         let p = input.join(name);
@@ -41,23 +66,41 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         list.push((p, t));
     }
     let stack = hdrkit_io::load_stack(&list)?;
-    say(format!("demo: {} exposures of Memorial Church, {}x{}, 32 s .. 1/1024 s", stack.len(), stack.width(), stack.height()));
-    let calib = CalibArgs { samples: 200, lambda: 10.0, sampling: "random".into(), seed: 0, weight: "hat".into() };
-    let (response, _) = calibrate(&stack, &calib)?;
+    say(format!(
+        "demo: {} exposures of Memorial Church, {}x{}, 32 s .. 1/1024 s",
+        stack.len(),
+        stack.width(),
+        stack.height()
+    ));
+    let (response, _) = calibrate(&stack, &CalibArgs::default())?;
     let out = |n: &str| a.out.join(n);
     hdrkit_io::write_response(&out("response.csv"), &response)?;
     write_plot(&out("response.png"), &response, None)?;
     let bar = progress_bar(ctx, stack.height() as u64, "merging");
-    let (radiance, rep) = merge_debevec(&stack, &response, &MergeParams::default(), &|d, _| bar.set_position(d))?;
+    let (radiance, rep) = merge_debevec(&stack, &response, &MergeParams::default(), &|d, _| {
+        bar.set_position(d)
+    })?;
     bar.finish_and_clear();
     hdrkit_io::write_radiance(&out("memorial.exr"), &radiance)?;
     hdrkit_io::write_radiance(&out("memorial.hdr"), &radiance)?;
     let (mapped, tm) = reinhard_global(&radiance, &ReinhardParams::default());
     let png = encode_u8(&mapped, Encoding::Srgb);
-    hdrkit_io::write_png8(&out("memorial.png"), mapped.width(), mapped.height(), mapped.channels(), &png)?;
+    hdrkit_io::write_png8(
+        &out("memorial.png"),
+        mapped.width(),
+        mapped.height(),
+        mapped.channels(),
+        &png,
+    )?;
     let lum = radiance.luminance();
     let dr = hdrkit_core::stats::dynamic_range(&lum, 1.0, 99.0).map(|r| r.2);
-    for n in ["response.csv", "response.png", "memorial.exr", "memorial.hdr", "memorial.png"] {
+    for n in [
+        "response.csv",
+        "response.png",
+        "memorial.exr",
+        "memorial.hdr",
+        "memorial.png",
+    ] {
         say(format!("  wrote {}", out(n).display()));
     }
     say(format!(

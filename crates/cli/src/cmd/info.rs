@@ -23,14 +23,22 @@ pub struct Args {
 }
 
 fn is_camera_image(p: &Path) -> bool {
-    let ext = p.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    let ext = p
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
     matches!(ext.as_str(), "png" | "jpg" | "jpeg" | "tif" | "tiff")
 }
 
 pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
     let p = &a.file;
     // Integer images are camera codes; float TIFFs fall through to the radiance reader.
-    let codes = if is_camera_image(p) { hdrkit_io::read_codes(p).ok() } else { None };
+    let codes = if is_camera_image(p) {
+        hdrkit_io::read_codes(p).ok()
+    } else {
+        None
+    };
     let (kind, values, channels, width, height, extra) = match codes {
         Some(c) => {
             let exif = hdrkit_io::read_exif(p).unwrap_or_default();
@@ -42,42 +50,79 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
                 "f_number": exif.f_number,
                 "iso": exif.iso,
             });
-            (format!("camera codes, {}-bit", c.bits()), v, c.channels(), c.width(), c.height(), extra)
+            (
+                format!("camera codes, {}-bit", c.bits()),
+                v,
+                c.channels(),
+                c.width(),
+                c.height(),
+                extra,
+            )
         }
         None => {
             let img = hdrkit_io::read_radiance(p)?;
             let bad = img.data().iter().filter(|v| !v.is_finite()).count();
             if bad > 0 && !a.allow_non_finite {
-                hdrkit_io::ensure_finite(p, &img)
-                    .map_err(|e| anyhow::anyhow!("{e} ({bad} non-finite values; --allow-non-finite summarises the rest)"))?;
+                hdrkit_io::ensure_finite(p, &img).map_err(|e| {
+                    anyhow::anyhow!(
+                        "{e} ({bad} non-finite values; --allow-non-finite summarises the rest)"
+                    )
+                })?;
             }
             let (w, h, c) = (img.width(), img.height(), img.channels());
-            ("radiance, 32-bit float".to_string(), img.into_vec(), c, w, h, json!({ "non_finite": bad }))
+            (
+                "radiance, 32-bit float".to_string(),
+                img.into_vec(),
+                c,
+                w,
+                h,
+                json!({ "non_finite": bad }),
+            )
         }
     };
     let pixels = width * height;
     let mut per_channel = Vec::new();
     for c in 0..channels {
         let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
-        for v in values.iter().skip(c).step_by(channels).filter(|v| v.is_finite()) {
+        for v in values
+            .iter()
+            .skip(c)
+            .step_by(channels)
+            .filter(|v| v.is_finite())
+        {
             lo = lo.min(*v);
             hi = hi.max(*v);
         }
         per_channel.push(json!({ "min": lo, "max": hi }));
     }
     let lum: Vec<f32> = match channels {
-        3 => values.chunks_exact(3).map(|p| 0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]).collect(),
+        3 => values
+            .chunks_exact(3)
+            .map(|p| 0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2])
+            .collect(),
         1 => values.clone(),
-        n => values.chunks_exact(n).map(|p| p.iter().sum::<f32>() / n as f32).collect(),
+        n => values
+            .chunks_exact(n)
+            .map(|p| p.iter().sum::<f32>() / n as f32)
+            .collect(),
     };
     let pct = [0.0, 1.0, 5.0, 50.0, 95.0, 99.0, 100.0];
     let lp = percentiles(&lum, &pct).unwrap_or_default();
     let robust = dynamic_range(&lum, 1.0, 99.0);
     let full = dynamic_range(&lum, 0.0, 100.0);
-    let fmt = |x: Option<(f64, f64, f64)>| x.map(|(l, h, s)| format!("{s:.2} stops ({l:.4e} .. {h:.4e})")).unwrap_or("n/a".into());
-    say(format!("{}: {width}x{height}, {channels} channel(s), {kind}", p.display()));
+    let fmt = |x: Option<(f64, f64, f64)>| {
+        x.map(|(l, h, s)| format!("{s:.2} stops ({l:.4e} .. {h:.4e})"))
+            .unwrap_or("n/a".into())
+    };
+    say(format!(
+        "{}: {width}x{height}, {channels} channel(s), {kind}",
+        p.display()
+    ));
     for (c, pc) in per_channel.iter().enumerate() {
-        say(format!("  channel {c}: min {} max {}", pc["min"], pc["max"]));
+        say(format!(
+            "  channel {c}: min {} max {}",
+            pc["min"], pc["max"]
+        ));
     }
     if !lp.is_empty() {
         say(format!(
@@ -85,7 +130,11 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
             lp[1], lp[3], lp[5]
         ));
     }
-    say(format!("  dynamic range: robust {}, full {}", fmt(robust), fmt(full)));
+    say(format!(
+        "  dynamic range: robust {}, full {}",
+        fmt(robust),
+        fmt(full)
+    ));
     ctx.emit(json!({
         "command": "info",
         "file": p,

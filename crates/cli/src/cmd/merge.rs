@@ -65,15 +65,24 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         }
     };
     let calibrate_ms = ms(clock);
-    let Some(weight) = Weight::parse(&a.calib.weight) else { bail!("unknown weight '{}'", a.calib.weight) };
-    let params = MergeParams { weight, shared_weight: a.shared_weight };
+    let Some(weight) = Weight::parse(&a.calib.weight) else {
+        bail!("unknown weight '{}'", a.calib.weight)
+    };
+    let params = MergeParams {
+        weight,
+        shared_weight: a.shared_weight,
+    };
     let bar = progress_bar(ctx, stack.height() as u64, "merging");
     let clock = Instant::now();
     let (radiance, rep) = merge_debevec(&stack, &response, &params, &|d, _| bar.set_position(d))?;
     let merge_ms = ms(clock);
     bar.finish_and_clear();
     let clock = Instant::now();
-    hdrkit_io::write_radiance_with(&a.output, &radiance, &hdrkit_io::WriteOptions { exr_half: a.half })?;
+    hdrkit_io::write_radiance_with(
+        &a.output,
+        &radiance,
+        &hdrkit_io::WriteOptions { exr_half: a.half },
+    )?;
     let write_ms = ms(clock);
     say(format!(
         "merged {} exposures ({}x{}) into {}; {} pixels clipped high and {} black in every exposure",

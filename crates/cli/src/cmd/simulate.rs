@@ -85,7 +85,8 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         Some(t) => hdrkit_io::parse_times(t)?,
         None => auto_times(&radiance, a.frames, &camera, &Bracketing::default())?,
     };
-    std::fs::create_dir_all(&a.out).with_context(|| format!("{}: cannot create folder", a.out.display()))?;
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("{}: cannot create folder", a.out.display()))?;
     let frames = camera.render_stack(&radiance, &times)?;
     let mut names = Vec::new();
     for (i, img) in frames.iter().enumerate() {
@@ -95,7 +96,14 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
     }
     let list = a.out.join("exposures.txt");
     hdrkit_io::write_atomic(&list, |w| {
-        writeln!(w, "# hdrkit simulate: {} exposures, curve {}, {} bits, seed {}", times.len(), camera.curve.name(), a.bits, a.seed)?;
+        writeln!(
+            w,
+            "# hdrkit simulate: {} exposures, curve {}, {} bits, seed {}",
+            times.len(),
+            camera.curve.name(),
+            a.bits,
+            a.seed
+        )?;
         writeln!(w, "# file seconds")?;
         for (n, t) in names.iter().zip(&times) {
             writeln!(w, "{n} {t}")?;

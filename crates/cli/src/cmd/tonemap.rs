@@ -56,17 +56,38 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
     let img = read_radiance(&a.input, a.allow_non_finite)?;
     let (mapped, enc, extra) = match a.operator {
         Operator::Reinhard => {
-            let (m, rep) = reinhard_global(&img, &ReinhardParams { key: a.key, white: a.white, ..Default::default() });
+            let (m, rep) = reinhard_global(
+                &img,
+                &ReinhardParams {
+                    key: a.key,
+                    white: a.white,
+                    ..Default::default()
+                },
+            );
             let enc = a.gamma.map(Encoding::Gamma).unwrap_or(Encoding::Srgb);
-            (m, enc, json!({ "log_average": rep.log_average, "white": rep.white, "key": a.key }))
+            (
+                m,
+                enc,
+                json!({ "log_average": rep.log_average, "white": rep.white, "key": a.key }),
+            )
         }
         Operator::Gamma => {
             let g = a.gamma.unwrap_or(2.2);
-            (gamma_minmax(&img, g), Encoding::Linear, json!({ "gamma": g }))
+            (
+                gamma_minmax(&img, g),
+                Encoding::Linear,
+                json!({ "gamma": g }),
+            )
         }
     };
     let bytes = encode_u8(&mapped, enc);
-    hdrkit_io::write_png8(&a.output, mapped.width(), mapped.height(), mapped.channels(), &bytes)?;
+    hdrkit_io::write_png8(
+        &a.output,
+        mapped.width(),
+        mapped.height(),
+        mapped.channels(),
+        &bytes,
+    )?;
     say(format!("wrote {}", a.output.display()));
     ctx.emit(json!({
         "command": "tonemap",

@@ -31,9 +31,22 @@ pub fn widen_to_16(stack: &ExposureStack) -> ExposureStack {
         .iter()
         .map(|f| {
             let im = &f.image;
-            let data: Vec<u16> = (0..im.data().len()).map(|i| im.data().get(i) * 257).collect();
-            let image = hdrkit_core::CodeImage::new(im.width(), im.height(), im.channels(), 16, hdrkit_core::CodeData::U16(data)).unwrap();
-            Frame { image, time: f.time, name: f.name.clone() }
+            let data: Vec<u16> = (0..im.data().len())
+                .map(|i| im.data().get(i) * 257)
+                .collect();
+            let image = hdrkit_core::CodeImage::new(
+                im.width(),
+                im.height(),
+                im.channels(),
+                16,
+                hdrkit_core::CodeData::U16(data),
+            )
+            .unwrap();
+            Frame {
+                image,
+                time: f.time,
+                name: f.name.clone(),
+            }
         })
         .collect();
     ExposureStack::new(frames).unwrap()
@@ -72,9 +85,34 @@ pub fn response_rel_error(got: &Response, truth: &Response, lo: usize, hi: usize
 /// Median relative error of `got` against `truth` after one best-fit scale (median ratio), over
 /// values where `mask` holds.
 pub fn median_rel_error(got: &Radiance, truth: &Radiance, mask: impl Fn(usize) -> bool) -> f64 {
-    let idx: Vec<usize> = (0..got.data().len()).filter(|&i| mask(i) && truth.data()[i] > 0.0).collect();
-    let s = median(idx.iter().map(|&i| (got.data()[i] / truth.data()[i]) as f64).collect());
-    median(idx.iter().map(|&i| (got.data()[i] as f64 / (s * truth.data()[i] as f64) - 1.0).abs()).collect())
+    let idx: Vec<usize> = (0..got.data().len())
+        .filter(|&i| mask(i) && truth.data()[i] > 0.0)
+        .collect();
+    let s = median(
+        idx.iter()
+            .map(|&i| (got.data()[i] / truth.data()[i]) as f64)
+            .collect(),
+    );
+    median(
+        idx.iter()
+            .map(|&i| (got.data()[i] as f64 / (s * truth.data()[i] as f64) - 1.0).abs())
+            .collect(),
+    )
+}
+
+/// An RGBE-decoded image re-expressed with Ward's centred decoding `(m + 0.5)·2^(e−136)`, the
+/// convention of `../shared/peers/hdrio.py` (hdrkit's reader omits the +0.5, as image-rs does).
+/// The shared exponent is recovered from the largest component, whose mantissa is in 128..=255.
+pub fn rgbe_centred(img: &Radiance) -> Radiance {
+    let mut out = img.clone();
+    for px in out.data_mut().chunks_exact_mut(3) {
+        let max = px.iter().cloned().fold(0.0f32, f32::max);
+        if max > 0.0 {
+            let step = 2f32.powi(max.log2().floor() as i32 - 7);
+            px.iter_mut().for_each(|v| *v += 0.5 * step);
+        }
+    }
+    out
 }
 
 /// Debevec's memorial figure (as ../shared/peers/memorial_reference.py): per channel, scale by the
@@ -84,14 +122,20 @@ pub fn memorial_figure(map: &Radiance, reference: &Radiance, stack: &ExposureSta
     let n = map.pixel_count();
     let border: Vec<bool> = (0..n)
         .map(|p| {
-            stack.frames().iter().any(|f| f.image.code(p, 0) == 0 && f.image.code(p, 1) == 0 && f.image.code(p, 2) == 255)
+            stack.frames().iter().any(|f| {
+                f.image.code(p, 0) == 0 && f.image.code(p, 1) == 0 && f.image.code(p, 2) == 255
+            })
         })
         .collect();
     let mut all = vec![];
     for c in 0..3 {
         let mut r: Vec<f64> = (0..n)
-            .filter(|&p| !border[p] && reference.data()[p * 3 + c] > 0.0 && map.data()[p * 3 + c] > 0.0)
-            .map(|p| (map.data()[p * 3 + c] as f64).log2() - (reference.data()[p * 3 + c] as f64).log2())
+            .filter(|&p| {
+                !border[p] && reference.data()[p * 3 + c] > 0.0 && map.data()[p * 3 + c] > 0.0
+            })
+            .map(|p| {
+                (map.data()[p * 3 + c] as f64).log2() - (reference.data()[p * 3 + c] as f64).log2()
+            })
             .collect();
         let m = median(r.clone());
         r.iter_mut().for_each(|v| *v = (*v - m).abs());

@@ -1,0 +1,27 @@
+//! Debevec merge of a stack the size of OpenCV's memorial test stack (714×484, 16 frames, 8-bit)
+//! and of a 16-bit stack, at the rayon pool's thread count (set RAYON_NUM_THREADS to compare).
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use hdrkit_core::{no_progress, Response};
+use hdrkit_merge::{merge_debevec, MergeParams};
+use hdrkit_simulate::{Camera, Scene};
+
+fn bench(c: &mut Criterion) {
+    let truth = Scene::Window.render(484, 714, 3).unwrap();
+    let times: Vec<f64> = (0..16).map(|i| 2f64.powi(i - 10)).collect();
+    for bits in [8u8, 16] {
+        let camera = Camera {
+            bits,
+            ..Camera::default()
+        };
+        let stack = camera.stack(&truth, &times).unwrap();
+        let response: Response = camera.inverse_response(3).unwrap();
+        let p = MergeParams::default();
+        c.bench_function(&format!("merge_debevec_16x484x714_{bits}bit"), |b| {
+            b.iter(|| merge_debevec(&stack, &response, &p, &no_progress).unwrap())
+        });
+    }
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
