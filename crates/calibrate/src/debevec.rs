@@ -211,8 +211,9 @@ fn solve_channel(rows: &[Vec<Obs>], w: &[f64], lambda: f64) -> Result<Vec<f64>> 
             }
         }
     }
-    for z in 1..levels - 1 {
-        let k = lambda * w[z];
+    // Smoothness rows λ·w(z)·(g(z−1) − 2g(z) + g(z+1)) for the interior levels.
+    for (z, &wz) in w.iter().enumerate().take(levels - 1).skip(1) {
+        let k = lambda * wz;
         let taps = [(z - 1, k), (z, -2.0 * k), (z + 1, k)];
         for &(i, a) in &taps {
             for &(j, bb) in &taps {
