@@ -49,7 +49,8 @@ def run_json(cmd):
 
 
 def hdrkit_median(cmd, key, repeat):
-    run_json(cmd)  # warm-up
+    """Median over `repeat` processes of the time hdrkit reports for the operation."""
+    run_json(cmd)  # warm-up (file cache)
     return statistics.median(run_json(cmd)['timing_ms'][key] for _ in range(repeat))
 
 
@@ -71,8 +72,10 @@ def main():
                              '--repeat', str(a.repeat), '--response', resp])
         ours_cal = hdrkit_median(hk + ['calibrate', '--sampling', 'grid', '--samples', '70', '--weight', 'triangle',
                                        '--exposures', ex, '-o', os.path.join(tmp, 'ours.csv')], 'calibrate', a.repeat)
-        ours_merge = hdrkit_median(hk + ['merge', '--response', resp, '--weight', 'triangle', '--exposures', ex,
-                                         '-o', os.path.join(tmp, 'ours.pfm')], 'merge', a.repeat)
+        # In-process repeats (median after the first), as the peer script times OpenCV.
+        ours_merge = hdrkit_median(hk + ['merge', '--repeat', str(a.repeat + 1), '--response', resp, '--weight',
+                                         'triangle', '--exposures', ex, '-o', os.path.join(tmp, 'ours.pfm')],
+                                   'merge', 3)
     result = {
         'stack': a.stack, 'threads': a.threads, 'repeat': a.repeat,
         'merge_debevec': {'opencv_ms': cv_merge['median_ms'], 'hdrkit_ms': ours_merge,

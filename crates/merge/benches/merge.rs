@@ -9,15 +9,15 @@ use hdrkit_simulate::{Camera, Scene};
 fn bench(c: &mut Criterion) {
     let truth = Scene::Window.render(484, 714, 3).unwrap();
     let times: Vec<f64> = (0..16).map(|i| 2f64.powi(i - 10)).collect();
-    for bits in [8u8, 16] {
+    for (bits, frames) in [(8u8, 2usize), (8, 16), (16, 16)] {
         let camera = Camera {
             bits,
             ..Camera::default()
         };
-        let stack = camera.stack(&truth, &times).unwrap();
+        let stack = camera.stack(&truth, &times[..frames]).unwrap();
         let response: Response = camera.inverse_response(3).unwrap();
         let p = MergeParams::default();
-        c.bench_function(&format!("merge_debevec_16x484x714_{bits}bit"), |b| {
+        c.bench_function(&format!("merge_debevec_{frames}x484x714_{bits}bit"), |b| {
             b.iter(|| merge_debevec(&stack, &response, &p, &no_progress).unwrap())
         });
     }

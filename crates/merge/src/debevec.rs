@@ -2,8 +2,9 @@
 //! `ln E = Σ_j w(Z_j)(ln f⁻¹(Z_j) − ln t_j) / Σ_j w(Z_j)`.
 
 use crate::error::Result;
-use crate::lut::{with_row, Code, RowRef, Tables};
-use hdrkit_core::{ExposureStack, Image, Radiance, Response, Weight};
+use crate::fastexp;
+use crate::lut::{row, Code, Pair, RowRef, Tables};
+use hdrkit_core::{CodeData, ExposureStack, Image, Radiance, Response, Weight};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -44,14 +45,41 @@ pub fn merge_debevec(
 ) -> Result<(Radiance, MergeReport)> {
     let tables = Tables::new(stack, response, params.weight)?;
     let (w, h, ch) = (stack.width(), stack.height(), stack.channels());
-    let ln_t: Vec<f32> = stack.times().iter().map(|t| t.ln() as f32).collect();
     let times = stack.times();
+    let ln_t: Vec<f32> = times.iter().map(|t| t.ln() as f32).collect();
     let shortest = (0..times.len())
         .min_by(|&a, &b| times[a].total_cmp(&times[b]))
         .unwrap_or(0);
     let longest = (0..times.len())
         .max_by(|&a, &b| times[a].total_cmp(&times[b]))
         .unwrap_or(0);
+    // Tables for the storage each frame actually has: per-frame ones for 8-bit codes, one shared
+    // set for 16-bit codes.
+    let frame_u8: Vec<Vec<[Pair; 256]>> = stack
+        .frames()
+        .iter()
+        .zip(&ln_t)
+        .map(|(f, &lt)| {
+            if matches!(f.image.data(), CodeData::U8(_)) {
+                tables.frame_u8(lt)
+            } else {
+                vec![]
+            }
+        })
+        .collect();
+    let any_u16 = stack
+        .frames()
+        .iter()
+        .any(|f| matches!(f.image.data(), CodeData::U16(_)));
+    let shared_u16 = if any_u16 { tables.shared_u16() } else { vec![] };
+    let fallback = Fallback {
+        tables: &tables,
+        short: &stack.frames()[shortest].image,
+        long: &stack.frames()[longest].image,
+        t_short: times[shortest] as f32,
+        t_long: times[longest] as f32,
+    };
+
     let mut out = Image::<f32>::new(w, h, ch);
     let done = AtomicU64::new(0);
     let row_len = w * ch;
@@ -60,28 +88,18 @@ pub fn merge_debevec(
         .par_chunks_mut(row_len)
         .enumerate()
         .map_init(
-            || (vec![0f32; row_len], vec![0f32; row_len]),
-            |(num, den), (y, out_row)| {
-                num.fill(0.0);
-                den.fill(0.0);
-                for (frame, &lt) in stack.frames().iter().zip(&ln_t) {
-                    with_row(&frame.image, y, |row| match row {
-                        RowRef::U8(r) => {
-                            accumulate(r, ch, &tables, lt, params.shared_weight, num, den)
-                        }
-                        RowRef::U16(r) => {
-                            accumulate(r, ch, &tables, lt, params.shared_weight, num, den)
-                        }
-                    });
+            || vec![[0f32; 2]; row_len],
+            |acc, (y, out_row)| {
+                acc.fill([0.0, 0.0]);
+                for (j, frame) in stack.frames().iter().enumerate() {
+                    match (row(&frame.image, y), params.shared_weight && ch > 1) {
+                        (RowRef::U8(r), false) => add_u8(r, ch, &frame_u8[j], acc),
+                        (RowRef::U16(r), false) => add_u16(r, ch, &shared_u16, ln_t[j], acc),
+                        (RowRef::U8(r), true) => add_shared_weight(r, ch, &tables, ln_t[j], acc),
+                        (RowRef::U16(r), true) => add_shared_weight(r, ch, &tables, ln_t[j], acc),
+                    }
                 }
-                let fallback = Fallback {
-                    tables: &tables,
-                    short: &stack.frames()[shortest].image,
-                    long: &stack.frames()[longest].image,
-                    t_short: times[shortest] as f32,
-                    t_long: times[longest] as f32,
-                };
-                let c = finish_row(out_row, num, den, ch, y, &fallback);
+                let c = finish_row(out_row, acc, ch, y, &fallback);
                 let d = done.fetch_add(1, Ordering::Relaxed) + 1;
                 if d % 64 == 0 || d == h as u64 {
                     progress(d, h as u64);
@@ -98,48 +116,70 @@ pub fn merge_debevec(
     Ok((out, report))
 }
 
-/// Adds one frame's row to the running weighted sums.
-#[inline]
-fn accumulate<T: Code>(
+/// Adds one 8-bit frame row: `acc[k] += [w·(ln f⁻¹ − ln t), w]` from the frame's own tables.
+fn add_u8(codes: &[u8], ch: usize, luts: &[[Pair; 256]], acc: &mut [Pair]) {
+    match ch {
+        1 => add_fixed::<u8, 1>(codes, |_, z| luts[0][z as usize], acc),
+        3 => add_fixed::<u8, 3>(codes, |c, z| luts[c][z as usize], acc),
+        _ => add_any(codes, ch, |c, z| luts[c][z as usize], acc),
+    }
+}
+
+/// Adds one 16-bit frame row through the shared tables: `acc[k] += [w·ln f⁻¹ − w·ln t, w]`.
+fn add_u16(codes: &[u16], ch: usize, luts: &[Box<[Pair; 65536]>], ln_t: f32, acc: &mut [Pair]) {
+    let entry = |c: usize, z: u16| {
+        let [wl, w] = luts[c][z as usize];
+        [wl - w * ln_t, w]
+    };
+    match ch {
+        1 => add_fixed::<u16, 1>(codes, entry, acc),
+        3 => add_fixed::<u16, 3>(codes, entry, acc),
+        _ => add_any(codes, ch, entry, acc),
+    }
+}
+
+/// The hot loop for a fixed channel count (unrolled per pixel).
+#[inline(always)]
+fn add_fixed<T: Code, const C: usize>(
     codes: &[T],
-    ch: usize,
-    t: &Tables,
-    ln_t: f32,
-    shared: bool,
-    num: &mut [f32],
-    den: &mut [f32],
+    entry: impl Fn(usize, T) -> Pair,
+    acc: &mut [Pair],
 ) {
-    let l = t.levels;
-    if ch == 1 || !shared {
-        for (k, ((&z, n), d)) in codes
-            .iter()
-            .zip(num.iter_mut())
-            .zip(den.iter_mut())
-            .enumerate()
-        {
-            let i = (k % ch) * l + z.index();
-            let wv = t.weight[i];
-            *n += wv * (t.ln_f[i] - ln_t);
-            *d += wv;
+    for (px, a) in codes.chunks_exact(C).zip(acc.chunks_exact_mut(C)) {
+        for c in 0..C {
+            let p = entry(c, px[c]);
+            a[c][0] += p[0];
+            a[c][1] += p[1];
         }
-    } else {
-        let inv = 1.0 / ch as f32;
-        for ((px, n), d) in codes
-            .chunks_exact(ch)
-            .zip(num.chunks_exact_mut(ch))
-            .zip(den.chunks_exact_mut(ch))
-        {
-            let mut wsum = 0.0;
-            for (c, &z) in px.iter().enumerate() {
-                wsum += t.weight[c * l + z.index()];
-            }
-            let wv = wsum * inv;
-            for (c, &z) in px.iter().enumerate() {
-                let i = c * l + z.index();
-                // A channel that is itself black/clipped stays out even with a shared weight.
-                let wc = if t.weight[i] > 0.0 { wv } else { 0.0 };
-                n[c] += wc * (t.ln_f[i] - ln_t);
-                d[c] += wc;
+    }
+}
+
+/// Any channel count.
+fn add_any<T: Code>(codes: &[T], ch: usize, entry: impl Fn(usize, T) -> Pair, acc: &mut [Pair]) {
+    for (px, a) in codes.chunks_exact(ch).zip(acc.chunks_exact_mut(ch)) {
+        for (c, (&z, a)) in px.iter().zip(a.iter_mut()).enumerate() {
+            let p = entry(c, z);
+            a[0] += p[0];
+            a[1] += p[1];
+        }
+    }
+}
+
+/// OpenCV's variant: one weight per pixel, the mean over channels; a channel that is itself
+/// black or clipped stays out.
+fn add_shared_weight<T: Code>(codes: &[T], ch: usize, t: &Tables, ln_t: f32, acc: &mut [Pair]) {
+    let inv = 1.0 / ch as f32;
+    for (px, a) in codes.chunks_exact(ch).zip(acc.chunks_exact_mut(ch)) {
+        let wv = px
+            .iter()
+            .enumerate()
+            .map(|(c, &z)| t.weight[c][z.index()])
+            .sum::<f32>()
+            * inv;
+        for (c, (&z, a)) in px.iter().zip(a.iter_mut()).enumerate() {
+            if t.weight[c][z.index()] > 0.0 {
+                a[0] += wv * (t.ln_f[c][z.index()] - ln_t);
+                a[1] += wv;
             }
         }
     }
@@ -154,33 +194,32 @@ struct Fallback<'a> {
 }
 
 /// Writes exp(num/den), applying the clipped-everywhere policy; returns (clipped high, clipped low) pixels.
-fn finish_row(
-    out: &mut [f32],
-    num: &[f32],
-    den: &[f32],
-    ch: usize,
-    y: usize,
-    fb: &Fallback,
-) -> (usize, usize) {
+fn finish_row(out: &mut [f32], acc: &[Pair], ch: usize, y: usize, fb: &Fallback) -> (usize, usize) {
+    // Branch-free pass first (it vectorises), then the rare pixels without any usable sample.
+    // Where d = 0, n = 0 as well (both only grow with a positive weight), so this gives 0 there.
+    for (o, &[n, d]) in out.iter_mut().zip(acc) {
+        *o = n / d.max(f32::MIN_POSITIVE);
+    }
+    out.iter_mut().for_each(|v| *v = fastexp::exp(*v));
     let (mut high, mut low) = (0, 0);
     let w = out.len() / ch;
     let l = fb.tables.levels;
+    let lin = &fb.tables.lin;
     for x in 0..w {
         let (mut is_high, mut is_low) = (false, false);
         for c in 0..ch {
             let k = x * ch + c;
-            out[k] = if den[k] > 0.0 {
-                (num[k] / den[k]).exp()
+            if acc[k][1] > 0.0 {
+                continue;
+            }
+            let p = y * w + x;
+            let zs = fb.short.code(p, c) as usize;
+            out[k] = if zs >= l / 2 {
+                is_high = true;
+                lin[c][zs] / fb.t_short
             } else {
-                let p = y * w + x;
-                let zs = fb.short.code(p, c) as usize;
-                if zs >= l / 2 {
-                    is_high = true;
-                    fb.tables.lin[c * l + zs] / fb.t_short
-                } else {
-                    is_low = true;
-                    fb.tables.lin[c * l + fb.long.code(p, c) as usize] / fb.t_long
-                }
+                is_low = true;
+                lin[c][fb.long.code(p, c) as usize] / fb.t_long
             };
         }
         if is_high {

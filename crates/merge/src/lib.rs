@@ -11,6 +11,7 @@
 
 mod debevec;
 mod error;
+mod fastexp;
 mod lut;
 
 pub use debevec::{merge_debevec, MergeParams, MergeReport};

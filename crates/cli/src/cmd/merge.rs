@@ -32,6 +32,10 @@ pub struct Args {
     /// Share one weight per pixel, averaged over channels (as OpenCV's MergeDebevec).
     #[arg(long)]
     pub shared_weight: bool,
+    /// Benchmarking: run the merge this many times and report the median time in --json
+    /// (`timing_ms.merge`), as a peer's in-process timing would (decoding excluded).
+    #[arg(long, default_value_t = 1, value_name = "N", hide_short_help = true)]
+    pub repeat: usize,
     /// Write OpenEXR as 16-bit half floats instead of 32-bit floats.
     #[arg(long)]
     pub half: bool,
@@ -73,9 +77,18 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         shared_weight: a.shared_weight,
     };
     let bar = progress_bar(ctx, stack.height() as u64, "merging");
-    let clock = Instant::now();
-    let (radiance, rep) = merge_debevec(&stack, &response, &params, &|d, _| bar.set_position(d))?;
-    let merge_ms = ms(clock);
+    let mut runs = Vec::new();
+    let mut result = None;
+    for _ in 0..a.repeat.max(1) {
+        let clock = Instant::now();
+        result = Some(merge_debevec(&stack, &response, &params, &|d, _| {
+            bar.set_position(d)
+        })?);
+        runs.push(ms(clock));
+    }
+    let (radiance, rep) = result.expect("at least one run");
+    runs.sort_by(f64::total_cmp);
+    let merge_ms = runs[runs.len() / 2];
     bar.finish_and_clear();
     let clock = Instant::now();
     hdrkit_io::write_radiance_with(
