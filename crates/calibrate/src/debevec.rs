@@ -23,7 +23,10 @@ pub struct DebevecParams {
     /// Number of sample pixels (the paper needs `N(P−1) > levels`; ~50 for 11 exposures).
     /// Default 200. OpenCV's default is 70.
     pub samples: usize,
-    /// Smoothness weight λ. Default 10 (as OpenCV; the paper leaves it to the user).
+    /// Smoothness weight λ. Default 100. The smoothness rows compete with `N·P` data rows, so λ
+    /// goes with the sample count: with the default 200 patch samples, 100 measured best on both
+    /// the virtual camera's ground truth and Debevec's memorial reference (docs/RESULTS.md);
+    /// OpenCV's default of 10 goes with its 70 single-pixel samples. The paper leaves λ to the user.
     pub lambda: f64,
     /// Where the samples come from. Default: 3×3 patches at seeded random positions, whose mean
     /// codes average out sensor noise and quantisation (the paper picks single pixels by hand;
@@ -43,7 +46,7 @@ impl Default for DebevecParams {
     fn default() -> Self {
         DebevecParams {
             samples: 200,
-            lambda: 10.0,
+            lambda: 100.0,
             sampling: Sampling::default(),
             weight: Weight::Hat,
             solve_bits: 8,

@@ -23,8 +23,10 @@ pub struct MergeParams {
 ///
 /// Policy for a channel with no usable sample (black or clipped in every exposure): if its code
 /// in the shortest exposure is in the upper half of the range it is *clipped high* and takes the
-/// shortest exposure's estimate `f⁻¹(z)/t_min` — a lower bound of the true radiance; otherwise it
-/// is *clipped low* and takes the longest exposure's `f⁻¹(z)/t_max` — an upper bound.
+/// shortest exposure's estimate `f⁻¹(z)/t_min` — a lower bound of the true radiance — raised to
+/// the pixel's brightest channel if that is higher (so saturated highlights come out white, not
+/// with the hue of whichever channel clipped last); otherwise it is *clipped low* and takes the
+/// longest exposure's `f⁻¹(z)/t_max` — an upper bound.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct MergeReport {
     /// Pixels in the map.
@@ -206,7 +208,11 @@ fn finish_row(out: &mut [f32], acc: &[Pair], ch: usize, y: usize, fb: &Fallback)
     let l = fb.tables.levels;
     let lin = &fb.tables.lin;
     for x in 0..w {
-        let (mut is_high, mut is_low) = (false, false);
+        let px = x * ch..(x + 1) * ch;
+        if acc[px.clone()].iter().all(|a| a[1] > 0.0) {
+            continue;
+        }
+        let (mut high_mask, mut is_low) = (0u64, false);
         for c in 0..ch {
             let k = x * ch + c;
             if acc[k][1] > 0.0 {
@@ -215,14 +221,23 @@ fn finish_row(out: &mut [f32], acc: &[Pair], ch: usize, y: usize, fb: &Fallback)
             let p = y * w + x;
             let zs = fb.short.code(p, c) as usize;
             out[k] = if zs >= l / 2 {
-                is_high = true;
+                high_mask |= 1 << c.min(63);
                 lin[c][zs] / fb.t_short
             } else {
                 is_low = true;
                 lin[c][fb.long.code(p, c) as usize] / fb.t_long
             };
         }
-        if is_high {
+        if high_mask != 0 {
+            // A channel saturated even in the shortest exposure is at least as bright as its bound
+            // and, in a highlight, at least as bright as the pixel's other channels: raise it to
+            // the brightest one, so clipped highlights go white instead of taking a false hue.
+            let brightest = out[px.clone()].iter().cloned().fold(0.0f32, f32::max);
+            for (c, v) in out[px].iter_mut().enumerate() {
+                if high_mask & (1 << c.min(63)) != 0 {
+                    *v = v.max(brightest);
+                }
+            }
             high += 1;
         } else if is_low {
             low += 1;
@@ -272,6 +287,41 @@ mod tests {
             assert!(rel.abs() < 0.05, "{o} vs {v}");
         }
         assert_eq!(rep.clipped_high + rep.clipped_low, 0);
+    }
+
+    #[test]
+    fn a_channel_clipped_everywhere_is_raised_to_the_brightest_channel() {
+        // Channel 0 saturates in both exposures, channel 1 is well exposed and brighter than
+        // channel 0's bound: channel 0 must not stay below it.
+        let codes = |t: f64| vec![255u8, (60.0 * t) as u8];
+        let frames = [1.0, 2.0]
+            .iter()
+            .map(|&t| Frame {
+                image: CodeImage::from_u8(1, 1, 2, codes(t)).unwrap(),
+                time: t,
+                name: format!("{t}"),
+            })
+            .collect();
+        let stack = ExposureStack::new(frames).unwrap();
+        let resp = Response::new(
+            8,
+            vec![
+                (0..256).map(|z| z as f64 / 1000.0).collect(),
+                (0..256).map(|z| z as f64).collect(),
+            ],
+        )
+        .unwrap();
+        let (out, rep) = merge_debevec(
+            &stack,
+            &resp,
+            &MergeParams::default(),
+            &hdrkit_core::no_progress,
+        )
+        .unwrap();
+        assert_eq!(rep.clipped_high, 1);
+        let d = out.data();
+        assert!((d[1] - 60.0).abs() < 1e-3, "{d:?}");
+        assert_eq!(d[0], d[1], "clipped channel raised to the brightest: {d:?}");
     }
 
     #[test]

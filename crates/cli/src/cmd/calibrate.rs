@@ -47,8 +47,8 @@ pub struct CalibArgs {
     /// Number of sample pixels.
     #[arg(long, default_value_t = 200)]
     pub samples: usize,
-    /// Smoothness weight λ.
-    #[arg(long, default_value_t = 10.0)]
+    /// Smoothness weight λ (goes with the sample count; OpenCV uses 10 with its 70 samples).
+    #[arg(long, default_value_t = 100.0)]
     pub lambda: f64,
     /// Samples: patches (mean codes of smooth (2r+1)² patches at random positions: averages out
     /// noise), random (single pixels) or grid (single pixels on OpenCV's grid).
@@ -167,7 +167,7 @@ impl Default for CalibArgs {
     fn default() -> Self {
         CalibArgs {
             samples: 200,
-            lambda: 10.0,
+            lambda: 100.0,
             sampling: "patches".into(),
             patch_radius: 1,
             seed: 0,
