@@ -1,7 +1,7 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
-use hdrkit_core::{ExposureStack, Frame, Radiance, Response};
+use hdrkit::core::{ExposureStack, Frame, Radiance, Response};
 use std::path::{Path, PathBuf};
 
 /// OpenCV's HDR test stack; its list.txt holds 1/t (see its SOURCE.md).
@@ -21,7 +21,7 @@ pub fn opencv_stack(dir: &Path, pick: Option<&[usize]>) -> ExposureStack {
         Some(idx) => idx.iter().map(|&i| all[i].clone()).collect(),
         None => all,
     };
-    hdrkit_io::load_stack(&chosen).unwrap()
+    hdrkit::io::load_stack(&chosen).unwrap()
 }
 
 /// The same stack with every code widened to 16 bits (× 257), as OpenCV's depth test does.
@@ -34,12 +34,12 @@ pub fn widen_to_16(stack: &ExposureStack) -> ExposureStack {
             let data: Vec<u16> = (0..im.data().len())
                 .map(|i| im.data().get(i) * 257)
                 .collect();
-            let image = hdrkit_core::CodeImage::new(
+            let image = hdrkit::core::CodeImage::new(
                 im.width(),
                 im.height(),
                 im.channels(),
                 16,
-                hdrkit_core::CodeData::U16(data),
+                hdrkit::core::CodeData::U16(data),
             )
             .unwrap();
             Frame {

@@ -2,10 +2,10 @@
 
 mod common;
 
-use hdrkit_calibrate::{calibrate_debevec, DebevecParams, Sampling};
-use hdrkit_core::{testdata, Weight};
-use hdrkit_merge::{merge_debevec, MergeParams};
-use hdrkit_tonemap::gamma_minmax;
+use hdrkit::calibrate::{calibrate_debevec, DebevecParams, Sampling};
+use hdrkit::core::{testdata, Weight};
+use hdrkit::merge::{merge_debevec, MergeParams};
+use hdrkit::tonemap::gamma_minmax;
 
 fn opencv_settings(samples: usize, weight: Weight) -> DebevecParams {
     DebevecParams {
@@ -17,7 +17,10 @@ fn opencv_settings(samples: usize, weight: Weight) -> DebevecParams {
     }
 }
 
-fn max_relative_difference(ours: &hdrkit_core::Response, expected: &hdrkit_core::Response) -> f64 {
+fn max_relative_difference(
+    ours: &hdrkit::core::Response,
+    expected: &hdrkit::core::Response,
+) -> f64 {
     let mut worst: f64 = 0.0;
     for c in 0..3 {
         for z in 0..256 {
@@ -46,7 +49,7 @@ fn calibrate_debevec_matches_opencv_expected_curves() {
         (Weight::Hat, "calibrate/debevec.csv"),
     ] {
         let (ours, _) = calibrate_debevec(&stack, &opencv_settings(70, weight)).unwrap();
-        let expected = hdrkit_io::read_response(&dir.join(file)).unwrap();
+        let expected = hdrkit::io::read_response(&dir.join(file)).unwrap();
         let worst = max_relative_difference(&ours, &expected);
         eprintln!(
             "{} weight vs {file}: max relative difference {worst:.4} (limit 0.25)",
@@ -70,11 +73,11 @@ fn eight_and_sixteen_bit_stacks_merge_alike() {
     let (r8, _) = calibrate_debevec(&s8, &p).unwrap();
     let (r16, _) = calibrate_debevec(&s16, &p).unwrap();
     assert_eq!(r16.bits(), 16);
-    let linear = hdrkit_core::Response::linear(8, 3).unwrap();
+    let linear = hdrkit::core::Response::linear(8, 3).unwrap();
     for (a, b, what) in [(&r8, &r16, "calibrated"), (&linear, &linear, "linear")] {
         let m = MergeParams::default();
-        let (h8, _) = merge_debevec(&s8, a, &m, &hdrkit_core::no_progress).unwrap();
-        let (h16, _) = merge_debevec(&s16, b, &m, &hdrkit_core::no_progress).unwrap();
+        let (h8, _) = merge_debevec(&s8, a, &m, &hdrkit::core::no_progress).unwrap();
+        let (h16, _) = merge_debevec(&s16, b, &m, &hdrkit::core::no_progress).unwrap();
         let (t8, t16) = (gamma_minmax(&h8, 1.0), gamma_minmax(&h16, 1.0));
         let worst = t8
             .data()

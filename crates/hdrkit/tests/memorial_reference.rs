@@ -3,9 +3,9 @@
 
 mod common;
 
-use hdrkit_calibrate::{calibrate_debevec, DebevecParams};
-use hdrkit_core::testdata;
-use hdrkit_merge::{merge_debevec, MergeParams};
+use hdrkit::calibrate::{calibrate_debevec, DebevecParams};
+use hdrkit::core::testdata;
+use hdrkit::merge::{merge_debevec, MergeParams};
 
 /// OpenCV 5.1's CalibrateDebevec + MergeDebevec on the same 16 files, measured with
 /// `python3 ../shared/peers/memorial_reference.py` (median |log2| = 0.18640661).
@@ -16,17 +16,17 @@ fn our_pipeline_is_no_worse_than_opencv_on_memorial() {
     let Some(dir) = testdata::dir("debevec_memorial") else {
         return;
     };
-    let list = hdrkit_io::read_exposure_list(&dir.join("exposures.txt")).unwrap();
-    let stack = hdrkit_io::load_stack(&list).unwrap();
+    let list = hdrkit::io::read_exposure_list(&dir.join("exposures.txt")).unwrap();
+    let stack = hdrkit::io::load_stack(&list).unwrap();
     // Decoded as the peer script decodes it, so the figure is the script's.
     let reference =
-        common::rgbe_centred(&hdrkit_io::read_radiance(&dir.join("memorial.hdr")).unwrap());
+        common::rgbe_centred(&hdrkit::io::read_radiance(&dir.join("memorial.hdr")).unwrap());
     let (response, _) = calibrate_debevec(&stack, &DebevecParams::default()).unwrap();
     let (map, _) = merge_debevec(
         &stack,
         &response,
         &MergeParams::default(),
-        &hdrkit_core::no_progress,
+        &hdrkit::core::no_progress,
     )
     .unwrap();
     let ours = common::memorial_figure(&map, &reference, &stack);

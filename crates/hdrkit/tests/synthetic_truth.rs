@@ -3,9 +3,9 @@
 
 mod common;
 
-use hdrkit_calibrate::{calibrate_debevec, DebevecParams};
-use hdrkit_merge::{merge_debevec, MergeParams};
-use hdrkit_simulate::{auto_times, Bracketing, Camera, Curve, Scene};
+use hdrkit::calibrate::{calibrate_debevec, DebevecParams};
+use hdrkit::merge::{merge_debevec, MergeParams};
+use hdrkit::simulate::{auto_times, Bracketing, Camera, Curve, Scene};
 
 #[test]
 fn noisy_srgb_stack_recovers_response_and_radiance() {
@@ -30,7 +30,7 @@ fn noisy_srgb_stack_recovers_response_and_radiance() {
         &stack,
         &response,
         &MergeParams::default(),
-        &hdrkit_core::no_progress,
+        &hdrkit::core::no_progress,
     )
     .unwrap();
     let med = common::median_rel_error(&map, &truth, |_| true);

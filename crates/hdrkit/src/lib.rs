@@ -1,0 +1,46 @@
+//! **hdrkit**: calibrated high-dynamic-range imaging, from the codes a camera records to radiance
+//! maps and back to pictures.
+//!
+//! This crate gathers the pipeline's stages, each its own crate:
+//!
+//! | stage | module | what it does |
+//! |---|---|---|
+//! | shared types | [`core`] | `Image`, `Radiance`, `CodeImage`, `ExposureStack`, `Response`, `Weight` |
+//! | I/O | [`io`] | PNG/TIFF/JPEG codes + EXIF, Radiance `.hdr`, OpenEXR, PFM, float TIFF, exposure lists, response CSV |
+//! | calibrate | [`calibrate`] | Debevec–Malik response recovery, sample selection |
+//! | merge | [`merge`] | Debevec log-domain merge, one fused pass with lookup tables |
+//! | tone map | [`tonemap`] | Reinhard 2002, min–max gamma, sRGB encoding |
+//! | virtual camera | [`simulate`] | scenes with known radiance, response curves, noise, quantisation |
+//! | pictures | [`viz`] | response-curve plots |
+//!
+//! The whole pipeline on a virtual camera (no files needed):
+//!
+//! ```
+//! use hdrkit::{calibrate, merge, simulate, tonemap};
+//!
+//! // A scene of known radiance, photographed 9 times by a noisy 8-bit sRGB camera.
+//! let truth = simulate::Scene::Window.render(160, 120, 3)?;
+//! let camera = simulate::Camera { seed: 1, ..Default::default() };
+//! let times = simulate::auto_times(&truth, 9, &camera, &Default::default())?;
+//! let stack = camera.stack(&truth, &times)?;
+//!
+//! // Recover the inverse response, merge, tone map.
+//! let (response, _report) = calibrate::calibrate_debevec(&stack, &Default::default())?;
+//! let (radiance, merged) = merge::merge_debevec(&stack, &response, &Default::default(), &hdrkit::core::no_progress)?;
+//! let (display, _) = tonemap::reinhard_global(&radiance, &Default::default());
+//! let png_bytes = tonemap::encode_u8(&display, tonemap::Encoding::Srgb);
+//!
+//! assert_eq!(png_bytes.len(), 160 * 120 * 3);
+//! assert_eq!(merged.clipped_high + merged.clipped_low, 0);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+#![deny(missing_docs)]
+#![forbid(unsafe_code)]
+
+pub use hdrkit_calibrate as calibrate;
+pub use hdrkit_core as core;
+pub use hdrkit_io as io;
+pub use hdrkit_merge as merge;
+pub use hdrkit_simulate as simulate;
+pub use hdrkit_tonemap as tonemap;
+pub use hdrkit_viz as viz;
