@@ -114,9 +114,10 @@ pub fn calibrate_debevec(
             });
             if !informative {
                 return Err(CalibrateError::Degenerate(format!(
-                    "channel {c}: no sample changes code between exposures without being black or \
-                     clipped ({usable} usable observations of {}); is the stack all black, all white, \
-                     or one exposure repeated?",
+                    "channel {c}: no sample is well exposed (neither black nor clipped) in two exposures \
+                     with different codes ({usable} usable observations of {}): the exposures may be \
+                     too far apart to overlap, or the stack is all black, all white, or one exposure \
+                     repeated",
                     obs.len() * log_t.len()
                 )));
             }

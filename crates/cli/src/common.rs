@@ -46,8 +46,9 @@ pub struct StackArgs {
 }
 
 impl StackArgs {
-    /// Resolves times with their precedence and decodes every image into a validated stack.
-    pub fn load(&self) -> Result<ExposureStack> {
+    /// Resolves times with their precedence, refuses an `output` that is one of the inputs, and
+    /// decodes every image into a validated stack.
+    pub fn load(&self, output: &Path) -> Result<ExposureStack> {
         if self.images.is_empty() && self.exposures.is_none() {
             anyhow::bail!("no images given: pass IMAGES... or --exposures FILE");
         }
@@ -56,6 +57,12 @@ impl StackArgs {
             self.times.as_deref(),
             self.exposures.as_deref(),
         )?;
+        let inputs: Vec<PathBuf> = list
+            .iter()
+            .map(|(p, _)| p.clone())
+            .chain(self.exposures.clone())
+            .collect();
+        check_output_not_input(output, &inputs)?;
         Ok(hdrkit_io::load_stack(&list)?)
     }
 }

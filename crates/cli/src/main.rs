@@ -62,7 +62,15 @@ fn main() -> std::process::ExitCode {
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("hdrkit: error: {e:#}");
+            // The cause chain, without repeating a cause that a message already quotes.
+            let mut msg = e.to_string();
+            for cause in e.chain().skip(1) {
+                let c = cause.to_string();
+                if !msg.contains(&c) {
+                    msg = format!("{msg}: {c}");
+                }
+            }
+            eprintln!("hdrkit: error: {msg}");
             std::process::ExitCode::FAILURE
         }
     }

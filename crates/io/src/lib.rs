@@ -41,7 +41,8 @@ pub use error::{IoError, Result};
 pub use exif::{read_exif, ExifExposure};
 pub use exposures::{load_stack, parse_times, read_exposure_list, resolve_times};
 pub use radiance::{
-    ensure_finite, read_radiance, write_radiance, write_radiance_with, WriteOptions,
+    check_radiance_output, ensure_finite, read_radiance, write_radiance, write_radiance_with,
+    WriteOptions,
 };
 pub use response_csv::{read_response, write_response};
 

@@ -65,11 +65,20 @@ pub fn write_radiance(path: &Path, img: &Radiance) -> Result<()> {
 /// [`IoError::Unsupported`]. The write is atomic: on failure no file is left and an existing
 /// file is kept.
 pub fn write_radiance_with(path: &Path, img: &Radiance, opts: &WriteOptions) -> Result<()> {
+    check_radiance_output(path)?;
     match ext_lower(path).as_str() {
         "hdr" | "pic" | "rgbe" => rgbe::write_hdr(path, img),
         "exr" => openexr::write_exr(path, img, opts.exr_half),
         "pfm" => pfm::write_pfm(path, img),
-        "tif" | "tiff" => tiff_float::write_tiff_float(path, img),
+        _ => tiff_float::write_tiff_float(path, img),
+    }
+}
+
+/// Checks that [`write_radiance`] can write a file with this name's extension, so a command can
+/// refuse an output before doing any work.
+pub fn check_radiance_output(path: &Path) -> Result<()> {
+    match ext_lower(path).as_str() {
+        "hdr" | "pic" | "rgbe" | "exr" | "pfm" | "tif" | "tiff" => Ok(()),
         ext => Err(IoError::unsupported(
             path,
             format!(

@@ -1,6 +1,6 @@
 //! `hdrkit calibrate`: recover the inverse camera response from an exposure stack.
 
-use crate::common::{check_output_not_input, say, Ctx, StackArgs};
+use crate::common::{say, Ctx, StackArgs};
 use anyhow::{bail, Context, Result};
 use clap::{Args as ClapArgs, ValueEnum};
 use hdrkit_calibrate::{calibrate_debevec, DebevecParams, DebevecReport, Sampling};
@@ -129,8 +129,7 @@ pub fn write_plot(
 }
 
 pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
-    check_output_not_input(&a.output, &a.stack.images)?;
-    let stack = a.stack.load()?;
+    let stack = a.stack.load(&a.output)?;
     let clock = std::time::Instant::now();
     let (response, rep) = calibrate(&stack, &a.calib)?;
     let calibrate_ms = clock.elapsed().as_secs_f64() * 1e3;

@@ -1,7 +1,7 @@
 //! `hdrkit merge`: an exposure stack to one radiance map.
 
 use crate::cmd::calibrate::{calibrate, report_json, CalibArgs};
-use crate::common::{check_output_not_input, progress_bar, say, Ctx, StackArgs};
+use crate::common::{progress_bar, say, Ctx, StackArgs};
 use anyhow::{bail, Result};
 use clap::{Args as ClapArgs, ValueEnum};
 use hdrkit_core::Weight;
@@ -56,9 +56,9 @@ pub enum Method {
 }
 
 pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
-    check_output_not_input(&a.output, &a.stack.images)?;
+    hdrkit_io::check_radiance_output(&a.output)?;
     let clock = Instant::now();
-    let stack = a.stack.load()?;
+    let stack = a.stack.load(&a.output)?;
     let decode_ms = ms(clock);
     let clock = Instant::now();
     let (response, calibration) = match &a.response {
