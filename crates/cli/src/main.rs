@@ -18,7 +18,14 @@ use clap::{Parser, Subcommand};
 ///
 /// Exposure times come from --times, then --exposures FILE, then the images' EXIF.
 #[derive(Parser)]
-#[command(name = "hdrkit", version, about, long_about, max_term_width = 100)]
+#[command(
+    name = "hdrkit",
+    version,
+    about,
+    long_about,
+    max_term_width = 100,
+    verbatim_doc_comment
+)]
 struct Cli {
     /// Print a machine-readable JSON summary on stdout (human messages still go to stderr).
     #[arg(long, global = true)]

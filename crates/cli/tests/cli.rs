@@ -358,7 +358,10 @@ fn bad_input_fails_clearly_and_leaves_nothing() {
 
     // Inputs are never overwritten, whether named on the command line or in an exposure list.
     let before = std::fs::read(f(0)).unwrap();
-    let o = hdrkit(&["calibrate", "--times", "1,2", &f(0), &f(1), "-o", &f(0)], d);
+    let o = hdrkit(
+        &["calibrate", "--times", "1,2", &f(0), &f(1), "-o", &f(0)],
+        d,
+    );
     assert_fails(&o, &["frame_00.png", "overwrite an input"], None);
     let o = hdrkit(&["merge", "--times", "1,2", &f(0), &f(1), "-o", &f(0)], d);
     assert_fails(&o, &["frame_00.png", "unsupported"], None);

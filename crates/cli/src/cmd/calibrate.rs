@@ -44,13 +44,13 @@ pub enum Method {
 /// Options of the Debevec-Malik solve (shared with `merge`, which calibrates when no response is given).
 #[derive(ClapArgs, Clone, Debug)]
 pub struct CalibArgs {
-    /// Number of sample pixels.
+    /// Number of samples (patches or single pixels).
     #[arg(long, default_value_t = 200)]
     pub samples: usize,
     /// Smoothness weight λ (goes with the sample count; OpenCV uses 10 with its 70 samples).
     #[arg(long, default_value_t = 100.0)]
     pub lambda: f64,
-    /// Samples: patches (mean codes of smooth (2r+1)² patches at random positions: averages out
+    /// Samples: patches (mean codes of (2r+1)² patches at random positions: averages out sensor
     /// noise), random (single pixels) or grid (single pixels on OpenCV's grid).
     #[arg(long, default_value = "patches", value_parser = ["patches", "random", "grid"])]
     pub sampling: String,

@@ -44,10 +44,12 @@ const SAMPLE: [(&str, &[u8], f64); 6] = [
     ),
 ];
 
-/// Run the whole pipeline on a small real exposure stack embedded in hdrkit: calibrate the
-/// response (Debevec-Malik), merge to a radiance map, tone map it (Reinhard 2002), plot the
-/// response. Writes the inputs, response.csv, response.png, memorial.exr, memorial.hdr and
-/// memorial.png into --out and prints where they are.
+/// Run the whole pipeline on a real exposure stack embedded in hdrkit.
+///
+/// Calibrates the response (Debevec-Malik), merges to a radiance map, tone maps it (Reinhard
+/// 2002) and plots the response, on six exposures of Debevec's Memorial Church. Writes the inputs,
+/// response.csv, response.png, memorial.exr, memorial.hdr and memorial.png into --out and prints
+/// where they are.
 #[derive(ClapArgs, Debug)]
 pub struct Args {
     /// Output folder (created if needed).

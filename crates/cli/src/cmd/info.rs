@@ -7,9 +7,11 @@ use hdrkit_core::stats::{dynamic_range, percentiles};
 use serde_json::json;
 use std::path::{Path, PathBuf};
 
-/// Describe an image: size, channels, value type, per-channel min/max, luminance percentiles and
-/// dynamic range in stops (robust: 1st..99th percentile of positive luminance; full: min positive
-/// to max). Camera images (PNG/JPEG/integer TIFF) also show their bit depth and EXIF exposure.
+/// Describe an image: size, channels, value range, dynamic range.
+///
+/// Prints size, channels, value type, per-channel min/max, luminance percentiles and dynamic range
+/// in stops (robust: 1st..99th percentile of positive luminance; full: min positive to max).
+/// Camera images (PNG/JPEG/integer TIFF) also show their bit depth and EXIF exposure.
 ///
 /// Example: hdrkit info --json scene.exr
 #[derive(ClapArgs, Debug)]
