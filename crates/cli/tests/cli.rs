@@ -288,6 +288,11 @@ fn bad_input_fails_clearly_and_leaves_nothing() {
     );
     assert_fails(&o, &["trunc.hdr"], Some(&png));
 
+    // A picture format we do not write is refused before any work, not written under a false name.
+    let jpg = d.join("tm.jpg");
+    let o = hdrkit(&["tonemap", hdr.to_str().unwrap(), "-o", jpg.to_str().unwrap()], d);
+    assert_fails(&o, &["tm.jpg", "unsupported"], Some(&jpg));
+
     // Zero and negative exposure times.
     for t in ["0,1", "-1,1"] {
         let o = hdrkit(&["merge", "--times", t, &f(0), &f(1), "-o", o_s], d);

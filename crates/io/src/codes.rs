@@ -88,7 +88,8 @@ fn dynamic_to_codes(path: &Path, img: DynamicImage) -> Result<CodeImage> {
 }
 
 /// Writes interleaved 8-bit pixels (1 grey, 2 grey+alpha, 3 RGB or 4 RGBA channels) as a PNG,
-/// atomically (see [`crate::write_atomic`]).
+/// atomically (see [`crate::write_atomic`]). The name must end in `.png`, so that no file carries
+/// an extension that lies about its format.
 pub fn write_png8(
     path: &Path,
     width: usize,
@@ -96,6 +97,12 @@ pub fn write_png8(
     channels: usize,
     data: &[u8],
 ) -> Result<()> {
+    if ext_lower(path) != "png" {
+        return Err(IoError::unsupported(
+            path,
+            "unsupported: this output is written as PNG; name it .png",
+        ));
+    }
     let ct = match channels {
         1 => image::ExtendedColorType::L8,
         2 => image::ExtendedColorType::La8,

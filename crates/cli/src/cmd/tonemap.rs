@@ -7,7 +7,7 @@ use hdrkit_tonemap::{encode_u8, gamma_minmax, reinhard_global, Encoding, Reinhar
 use serde_json::json;
 use std::path::PathBuf;
 
-/// Tone map a radiance map (.hdr, .exr, .pfm, float .tif) to an 8-bit PNG.
+/// Tone map a radiance map (.hdr, .exr, .pfm, float .tif) to an 8-bit PNG or TIFF.
 ///
 /// reinhard: Reinhard et al. 2002 photographic operator, global version: the log-average
 /// luminance is mapped to --key, the --white luminance (default: the maximum) to display white;
@@ -34,7 +34,7 @@ pub struct Args {
     /// Input radiance map.
     #[arg(value_name = "IN")]
     pub input: PathBuf,
-    /// Output PNG.
+    /// Output picture (.png, .tif or .tiff).
     #[arg(short, long, value_name = "out.png")]
     pub output: PathBuf,
 }
@@ -52,6 +52,18 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
     check_output_not_input(&a.output, std::slice::from_ref(&a.input))?;
     if a.key.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         anyhow::bail!("--key must be positive, got {}", a.key);
+    }
+    let ext = a
+        .output
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    if !matches!(ext.as_str(), "png" | "tif" | "tiff") {
+        anyhow::bail!(
+            "{}: unsupported picture format {ext:?} (use .png, .tif or .tiff)",
+            a.output.display()
+        );
     }
     let img = read_radiance(&a.input, a.allow_non_finite)?;
     let (mapped, enc, extra) = match a.operator {
@@ -81,13 +93,9 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         }
     };
     let bytes = encode_u8(&mapped, enc);
-    hdrkit_io::write_png8(
-        &a.output,
-        mapped.width(),
-        mapped.height(),
-        mapped.channels(),
-        &bytes,
-    )?;
+    let picture =
+        hdrkit_core::CodeImage::from_u8(mapped.width(), mapped.height(), mapped.channels(), bytes)?;
+    hdrkit_io::write_codes(&a.output, &picture)?;
     say(format!("wrote {}", a.output.display()));
     ctx.emit(json!({
         "command": "tonemap",
