@@ -39,6 +39,10 @@ pub struct StackArgs {
     /// paths are the images; given with IMAGES, times are matched to them by file name.
     #[arg(long, value_name = "FILE")]
     pub exposures: Option<PathBuf>,
+    /// Bit depth of the images' codes when it is not the container's: e.g. --bits 12 for 12-bit
+    /// raw codes stored in 16-bit PNG/TIFF files (as `hdrkit simulate --bits 12` writes them).
+    #[arg(long, value_name = "B", value_parser = clap::value_parser!(u8).range(1..=16))]
+    pub bits: Option<u8>,
     /// The exposure images (PNG, TIFF or JPEG, 8 or 16 bits). Without --times/--exposures, the
     /// exposure time is read from each image's EXIF.
     #[arg(value_name = "IMAGES")]
@@ -63,7 +67,36 @@ impl StackArgs {
             .chain(self.exposures.clone())
             .collect();
         check_output_not_input(output, &inputs)?;
-        Ok(hdrkit_io::load_stack(&list)?)
+        let stack = hdrkit_io::load_stack(&list)?;
+        let Some(bits) = self.bits else {
+            let max = stack
+                .frames()
+                .iter()
+                .map(|f| f.image.data().max())
+                .max()
+                .unwrap_or(0);
+            if stack.bits() > 8 && u32::from(max) < 1 << (stack.bits() - 2) {
+                let used = 32 - u32::from(max).leading_zeros();
+                say(format!(
+                    "warning: the {}-bit images use codes up to {max} only; if they hold {used}-bit raw codes, pass --bits {used}",
+                    stack.bits()
+                ));
+            }
+            return Ok(stack);
+        };
+        let frames = stack
+            .frames()
+            .iter()
+            .map(|f| {
+                let image = f
+                    .image
+                    .clone()
+                    .with_bits(bits)
+                    .map_err(|e| anyhow::anyhow!("{}: {e} (--bits {bits})", f.name))?;
+                Ok(hdrkit_core::Frame { image, ..f.clone() })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        Ok(ExposureStack::new(frames)?)
     }
 }
 

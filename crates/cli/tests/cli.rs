@@ -290,7 +290,15 @@ fn bad_input_fails_clearly_and_leaves_nothing() {
 
     // A picture format we do not write is refused before any work, not written under a false name.
     let jpg = d.join("tm.jpg");
-    let o = hdrkit(&["tonemap", hdr.to_str().unwrap(), "-o", jpg.to_str().unwrap()], d);
+    let o = hdrkit(
+        &[
+            "tonemap",
+            hdr.to_str().unwrap(),
+            "-o",
+            jpg.to_str().unwrap(),
+        ],
+        d,
+    );
     assert_fails(&o, &["tm.jpg", "unsupported"], Some(&jpg));
 
     // Zero and negative exposure times.
@@ -383,4 +391,74 @@ fn bad_input_fails_clearly_and_leaves_nothing() {
     );
     assert_fails(&o, &["frame_00.png", "overwrite an input"], None);
     assert_eq!(std::fs::read(f(0)).unwrap(), before);
+}
+
+#[test]
+fn raw_codes_in_16_bit_files_take_their_declared_depth() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let sim = d.join("s12");
+    let o = hdrkit(
+        &[
+            "simulate",
+            "--bits",
+            "12",
+            "--width",
+            "96",
+            "--height",
+            "64",
+            "--frames",
+            "8",
+            "--out",
+            sim.to_str().unwrap(),
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let list = sim.join("exposures.txt");
+    let csv = d.join("r12.csv");
+    let o = hdrkit(
+        &[
+            "calibrate",
+            "--bits",
+            "12",
+            "--exposures",
+            list.to_str().unwrap(),
+            "-o",
+            csv.to_str().unwrap(),
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read_to_string(&csv).unwrap().lines().count(),
+        4096 + 1
+    );
+    // Without --bits the 16-bit container is assumed, with a hint.
+    let o = hdrkit(
+        &[
+            "calibrate",
+            "--exposures",
+            list.to_str().unwrap(),
+            "-o",
+            csv.to_str().unwrap(),
+        ],
+        d,
+    );
+    assert!(stderr(&o).contains("--bits 12"), "{}", stderr(&o));
+    // A depth too small for the codes is an error naming the frame.
+    let out = d.join("r10.csv");
+    let o = hdrkit(
+        &[
+            "calibrate",
+            "--bits",
+            "10",
+            "--exposures",
+            list.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ],
+        d,
+    );
+    assert_fails(&o, &["frame_", "10-bit"], Some(&out));
 }

@@ -97,6 +97,12 @@ impl CodeImage {
         Self::new(width, height, channels, 8, CodeData::U8(data))
     }
 
+    /// The same codes declared at another bit depth, e.g. 12-bit raw codes stored in a 16-bit PNG.
+    /// Fails when a code does not fit the new depth.
+    pub fn with_bits(self, bits: u8) -> Result<Self> {
+        CodeImage::new(self.width, self.height, self.channels, bits, self.data)
+    }
+
     /// Width in pixels.
     pub fn width(&self) -> usize {
         self.width

@@ -104,6 +104,13 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
             a.bits,
             a.seed
         )?;
+        if a.bits > 8 && a.bits < 16 {
+            writeln!(
+                w,
+                "# {}-bit codes stored as they are in 16-bit PNGs: read them with --bits {}",
+                a.bits, a.bits
+            )?;
+        }
         writeln!(w, "# file seconds")?;
         for (n, t) in names.iter().zip(&times) {
             writeln!(w, "{n} {t}")?;
