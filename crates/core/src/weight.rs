@@ -11,23 +11,47 @@ pub enum Weight {
     /// (range 1..levels/2), so clipped codes still count a little. Used by OpenCV's MergeDebevec
     /// and, before opencv/opencv#27270 (2025), by its CalibrateDebevec.
     Triangle,
+    /// A Gaussian on normalised codes `x = z/(levels−1)`: `exp(−(x − ½)² / (2σ²))`. σ = 0.2 in
+    /// the polarization seed (000 Eq. 12); pfstools' `--gauss` default is also 0.2.
+    Gaussian {
+        /// Standard deviation in normalised code units.
+        sigma: f64,
+    },
+    /// Robertson et al.'s weight as OpenCV's `RobertsonWeights` lays it out: the 1999 Gaussian
+    /// `exp(−4(z − c)²/c²)`, `c = (levels−1)/2`, shifted and scaled to be exactly 0 at both ends
+    /// and 1 in the middle (REFERENCE §1.2).
+    Robertson,
 }
 
 impl Weight {
-    /// Parses `hat` or `triangle`.
+    /// Parses `hat`, `triangle`, `robertson`, `gaussian` (σ 0.2) or `gaussian:SIGMA`.
     pub fn parse(name: &str) -> Option<Weight> {
-        match name.to_ascii_lowercase().as_str() {
-            "hat" => Some(Weight::Hat),
-            "triangle" | "opencv" => Some(Weight::Triangle),
-            _ => None,
+        let n = name.to_ascii_lowercase();
+        match n.split_once(':') {
+            Some(("gaussian", s)) => s
+                .trim()
+                .parse()
+                .ok()
+                .filter(|s: &f64| *s > 0.0)
+                .map(|sigma| Weight::Gaussian { sigma }),
+            Some(_) => None,
+            None => match n.as_str() {
+                "hat" => Some(Weight::Hat),
+                "triangle" | "opencv" => Some(Weight::Triangle),
+                "gaussian" => Some(Weight::Gaussian { sigma: 0.2 }),
+                "robertson" => Some(Weight::Robertson),
+                _ => None,
+            },
         }
     }
 
     /// Name as accepted by [`Weight::parse`].
-    pub fn name(&self) -> &'static str {
+    pub fn name(&self) -> String {
         match self {
-            Weight::Hat => "hat",
-            Weight::Triangle => "triangle",
+            Weight::Hat => "hat".into(),
+            Weight::Triangle => "triangle".into(),
+            Weight::Gaussian { sigma } => format!("gaussian:{sigma}"),
+            Weight::Robertson => "robertson".into(),
         }
     }
 
@@ -51,6 +75,16 @@ impl Weight {
                     levels as f64 - z
                 }
             }
+            Weight::Gaussian { sigma } => {
+                let x = z / zmax - 0.5;
+                (-x * x / (2.0 * sigma * sigma)).exp()
+            }
+            Weight::Robertson => {
+                // v = z/q − 2 with q = zmax/4; e⁴/(e⁴−1)·exp(−v²) + 1/(1−e⁴).
+                let v = z / (zmax / 4.0) - 2.0;
+                let e4 = 4f64.exp();
+                (e4 / (e4 - 1.0) * (-v * v).exp() + 1.0 / (1.0 - e4)).max(0.0)
+            }
         }
     }
 
@@ -71,6 +105,23 @@ mod tests {
             (w[0], w[1], w[127], w[128], w[254], w[255]),
             (0.0, 1.0, 127.0, 127.0, 1.0, 0.0)
         );
+    }
+
+    #[test]
+    fn gaussian_and_robertson_shapes() {
+        let g = Weight::Gaussian { sigma: 0.2 };
+        assert!((g.eval(0, 256) - (-0.125f64 / 0.04).exp()).abs() < 1e-12);
+        assert!(
+            (Weight::Robertson.eval(0, 256)).abs() < 1e-12
+                && Weight::Robertson.eval(255, 256).abs() < 1e-12
+        );
+        assert!((Weight::Robertson.eval(255, 511) - 1.0).abs() < 1e-12); // exact middle of 511 levels
+        assert_eq!(
+            Weight::parse("gaussian:0.3"),
+            Some(Weight::Gaussian { sigma: 0.3 })
+        );
+        assert_eq!(Weight::parse("robertson"), Some(Weight::Robertson));
+        assert_eq!(Weight::parse("gaussian:-1"), None);
     }
 
     #[test]

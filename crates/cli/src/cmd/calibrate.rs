@@ -60,8 +60,9 @@ pub struct CalibArgs {
     /// Seed of random and patch sampling.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Code weight: hat (Debevec & Malik, 0 at both ends) or triangle (OpenCV, never 0).
-    #[arg(long, default_value = "hat", value_parser = ["hat", "triangle"])]
+    /// Code weight: hat (Debevec & Malik, 0 at both ends), triangle (OpenCV's, never 0),
+    /// robertson (Robertson's Gaussian, 0 at both ends) or gaussian[:SIGMA] (normalised codes, σ 0.2).
+    #[arg(long, default_value = "hat", value_parser = parse_weight)]
     pub weight: String,
 }
 
@@ -87,6 +88,13 @@ impl CalibArgs {
             ..Default::default()
         })
     }
+}
+
+/// Checks a --weight value.
+fn parse_weight(s: &str) -> std::result::Result<String, String> {
+    Weight::parse(s).map(|_| s.to_string()).ok_or_else(|| {
+        format!("unknown weight '{s}' (hat, triangle, robertson, gaussian or gaussian:SIGMA)")
+    })
 }
 
 /// Runs the calibration and reports it; shared with `merge` and `demo`.
