@@ -7,6 +7,8 @@
 
 pub mod debevec;
 mod error;
+pub mod mitsunaga;
+pub mod robertson;
 pub mod sampling;
 
 pub use debevec::{calibrate_debevec, DebevecParams, DebevecReport};

@@ -13,6 +13,7 @@ mod debevec;
 mod error;
 mod fastexp;
 mod lut;
+pub mod robertson;
 
 pub use debevec::{merge_debevec, MergeParams, MergeReport};
 pub use error::{MergeError, Result};

@@ -1,0 +1,1 @@
+//! Alignment and deghosting of exposure stacks (work in progress).

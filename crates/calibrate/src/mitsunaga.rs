@@ -1,0 +1,1 @@
+//! Mitsunaga & Nayar polynomial response recovery (work in progress).

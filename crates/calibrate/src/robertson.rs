@@ -1,0 +1,1 @@
+//! Robertson, Borman & Stevenson response recovery (work in progress).

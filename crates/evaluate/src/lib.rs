@@ -1,0 +1,1 @@
+//! Evaluation of results (work in progress).

@@ -1,0 +1,1 @@
+//! Robertson merge (work in progress).
