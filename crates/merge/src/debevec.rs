@@ -2,6 +2,7 @@
 //! `ln E = Σ_j w(Z_j)(ln f⁻¹(Z_j) − ln t_j) / Σ_j w(Z_j)`.
 
 use crate::error::Result;
+use crate::fallback::Fallback;
 use crate::fastexp;
 use crate::lut::{row, Code, Pair, RowRef, Tables};
 use hdrkit_core::{CodeData, ExposureStack, Image, Radiance, Response, Weight};
@@ -47,14 +48,7 @@ pub fn merge_debevec(
 ) -> Result<(Radiance, MergeReport)> {
     let tables = Tables::new(stack, response, params.weight)?;
     let (w, h, ch) = (stack.width(), stack.height(), stack.channels());
-    let times = stack.times();
-    let ln_t: Vec<f32> = times.iter().map(|t| t.ln() as f32).collect();
-    let shortest = (0..times.len())
-        .min_by(|&a, &b| times[a].total_cmp(&times[b]))
-        .unwrap_or(0);
-    let longest = (0..times.len())
-        .max_by(|&a, &b| times[a].total_cmp(&times[b]))
-        .unwrap_or(0);
+    let ln_t: Vec<f32> = stack.times().iter().map(|t| t.ln() as f32).collect();
     // Tables for the storage each frame actually has: per-frame ones for 8-bit codes, one shared
     // set for 16-bit codes.
     let frame_u8: Vec<Vec<[Pair; 256]>> = stack
@@ -74,13 +68,7 @@ pub fn merge_debevec(
         .iter()
         .any(|f| matches!(f.image.data(), CodeData::U16(_)));
     let shared_u16 = if any_u16 { tables.shared_u16() } else { vec![] };
-    let fallback = Fallback {
-        tables: &tables,
-        short: &stack.frames()[shortest].image,
-        long: &stack.frames()[longest].image,
-        t_short: times[shortest] as f32,
-        t_long: times[longest] as f32,
-    };
+    let fallback = Fallback::new(stack, &tables.lin);
 
     let mut out = Image::<f32>::new(w, h, ch);
     let done = AtomicU64::new(0);
@@ -187,15 +175,8 @@ fn add_shared_weight<T: Code>(codes: &[T], ch: usize, t: &Tables, ln_t: f32, acc
     }
 }
 
-struct Fallback<'a> {
-    tables: &'a Tables,
-    short: &'a hdrkit_core::CodeImage,
-    long: &'a hdrkit_core::CodeImage,
-    t_short: f32,
-    t_long: f32,
-}
-
-/// Writes exp(num/den), applying the clipped-everywhere policy; returns (clipped high, clipped low) pixels.
+/// Writes exp(num/den), then applies the clipped-everywhere policy; returns (clipped high,
+/// clipped low) pixels.
 fn finish_row(out: &mut [f32], acc: &[Pair], ch: usize, y: usize, fb: &Fallback) -> (usize, usize) {
     // Branch-free pass first (it vectorises), then the rare pixels without any usable sample.
     // Where d = 0, n = 0 as well (both only grow with a positive weight), so this gives 0 there.
@@ -203,47 +184,7 @@ fn finish_row(out: &mut [f32], acc: &[Pair], ch: usize, y: usize, fb: &Fallback)
         *o = n / d.max(f32::MIN_POSITIVE);
     }
     out.iter_mut().for_each(|v| *v = fastexp::exp(*v));
-    let (mut high, mut low) = (0, 0);
-    let w = out.len() / ch;
-    let l = fb.tables.levels;
-    let lin = &fb.tables.lin;
-    for x in 0..w {
-        let px = x * ch..(x + 1) * ch;
-        if acc[px.clone()].iter().all(|a| a[1] > 0.0) {
-            continue;
-        }
-        let (mut high_mask, mut is_low) = (0u64, false);
-        for c in 0..ch {
-            let k = x * ch + c;
-            if acc[k][1] > 0.0 {
-                continue;
-            }
-            let p = y * w + x;
-            let zs = fb.short.code(p, c) as usize;
-            out[k] = if zs >= l / 2 {
-                high_mask |= 1 << c.min(63);
-                lin[c][zs] / fb.t_short
-            } else {
-                is_low = true;
-                lin[c][fb.long.code(p, c) as usize] / fb.t_long
-            };
-        }
-        if high_mask != 0 {
-            // A channel saturated even in the shortest exposure is at least as bright as its bound
-            // and, in a highlight, at least as bright as the pixel's other channels: raise it to
-            // the brightest one, so clipped highlights go white instead of taking a false hue.
-            let brightest = out[px.clone()].iter().cloned().fold(0.0f32, f32::max);
-            for (c, v) in out[px].iter_mut().enumerate() {
-                if high_mask & (1 << c.min(63)) != 0 {
-                    *v = v.max(brightest);
-                }
-            }
-            high += 1;
-        } else if is_low {
-            low += 1;
-        }
-    }
-    (high, low)
+    fb.apply(out, |k| acc[k][1] > 0.0, ch, y)
 }
 
 #[cfg(test)]

@@ -11,6 +11,7 @@
 
 mod debevec;
 mod error;
+mod fallback;
 mod fastexp;
 mod lut;
 pub mod robertson;
