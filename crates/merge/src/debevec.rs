@@ -46,6 +46,19 @@ pub fn merge_debevec(
     params: &MergeParams,
     progress: hdrkit_core::Progress<'_>,
 ) -> Result<(Radiance, MergeReport)> {
+    merge_debevec_masked(stack, response, params, None, progress)
+}
+
+/// [`merge_debevec`] with optional per-frame masks (one channel, the stack's size; 0 = leave this
+/// frame out at this pixel), e.g. ghost masks from deghosting.
+pub fn merge_debevec_masked(
+    stack: &ExposureStack,
+    response: &Response,
+    params: &MergeParams,
+    masks: Option<&[Image<u8>]>,
+    progress: hdrkit_core::Progress<'_>,
+) -> Result<(Radiance, MergeReport)> {
+    check_masks(stack, masks)?;
     let tables = Tables::new(stack, response, params.weight)?;
     let (w, h, ch) = (stack.width(), stack.height(), stack.channels());
     let ln_t: Vec<f32> = stack.times().iter().map(|t| t.ln() as f32).collect();
@@ -78,15 +91,32 @@ pub fn merge_debevec(
         .par_chunks_mut(row_len)
         .enumerate()
         .map_init(
-            || vec![[0f32; 2]; row_len],
-            |acc, (y, out_row)| {
+            || {
+                (
+                    vec![[0f32; 2]; row_len],
+                    vec![[0f32; 2]; if masks.is_some() { row_len } else { 0 }],
+                )
+            },
+            |(acc, frame_acc), (y, out_row)| {
                 acc.fill([0.0, 0.0]);
                 for (j, frame) in stack.frames().iter().enumerate() {
+                    // With a mask, the frame is accumulated alone first and added where allowed.
+                    let target: &mut [Pair] = if masks.is_some() {
+                        frame_acc.fill([0.0, 0.0]);
+                        frame_acc
+                    } else {
+                        acc
+                    };
                     match (row(&frame.image, y), params.shared_weight && ch > 1) {
-                        (RowRef::U8(r), false) => add_u8(r, ch, &frame_u8[j], acc),
-                        (RowRef::U16(r), false) => add_u16(r, ch, &shared_u16, ln_t[j], acc),
-                        (RowRef::U8(r), true) => add_shared_weight(r, ch, &tables, ln_t[j], acc),
-                        (RowRef::U16(r), true) => add_shared_weight(r, ch, &tables, ln_t[j], acc),
+                        (RowRef::U8(r), false) => add_u8(r, ch, &frame_u8[j], target),
+                        (RowRef::U16(r), false) => add_u16(r, ch, &shared_u16, ln_t[j], target),
+                        (RowRef::U8(r), true) => add_shared_weight(r, ch, &tables, ln_t[j], target),
+                        (RowRef::U16(r), true) => {
+                            add_shared_weight(r, ch, &tables, ln_t[j], target)
+                        }
+                    }
+                    if let Some(m) = masks {
+                        add_where_allowed(acc, frame_acc, m[j].row(y), ch);
                     }
                 }
                 let c = finish_row(out_row, acc, ch, y, &fallback);
@@ -104,6 +134,45 @@ pub fn merge_debevec(
         clipped_low: counts.1,
     };
     Ok((out, report))
+}
+
+/// `acc += frame_acc` at the pixels whose mask value is non-zero.
+fn add_where_allowed(acc: &mut [Pair], frame_acc: &[Pair], mask_row: &[u8], ch: usize) {
+    for ((a, f), &m) in acc
+        .chunks_exact_mut(ch)
+        .zip(frame_acc.chunks_exact(ch))
+        .zip(mask_row)
+    {
+        if m != 0 {
+            for (a, f) in a.iter_mut().zip(f) {
+                a[0] += f[0];
+                a[1] += f[1];
+            }
+        }
+    }
+}
+
+/// Per-frame masks must be one channel of the stack's size, one per frame.
+pub(crate) fn check_masks(stack: &ExposureStack, masks: Option<&[Image<u8>]>) -> Result<()> {
+    let Some(m) = masks else { return Ok(()) };
+    let bad = |msg: String| Err(hdrkit_core::CoreError::Parameter(msg).into());
+    if m.len() != stack.len() {
+        return bad(format!("{} masks for {} frames", m.len(), stack.len()));
+    }
+    for (i, mask) in m.iter().enumerate() {
+        if mask.width() != stack.width() || mask.height() != stack.height() || mask.channels() != 1
+        {
+            return bad(format!(
+                "mask {i} is {}x{}x{}, the frames are {}x{} (one channel expected)",
+                mask.width(),
+                mask.height(),
+                mask.channels(),
+                stack.width(),
+                stack.height()
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Adds one 8-bit frame row: `acc[k] += [w·(ln f⁻¹ − ln t), w]` from the frame's own tables.

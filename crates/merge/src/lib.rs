@@ -14,7 +14,9 @@ mod error;
 mod fallback;
 mod fastexp;
 mod lut;
+mod noise;
 pub mod robertson;
 
-pub use debevec::{merge_debevec, MergeParams, MergeReport};
+pub use debevec::{merge_debevec, merge_debevec_masked, MergeParams, MergeReport};
 pub use error::{MergeError, Result};
+pub use noise::{merge_noise_optimal, NoiseMerge, NoiseMergeParams, NoiseModel, NoiseSource};
