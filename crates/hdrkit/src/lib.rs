@@ -8,8 +8,10 @@
 //! | shared types | [`core`] | `Image`, `Radiance`, `CodeImage`, `ExposureStack`, `Response`, `Weight` |
 //! | I/O | [`io`] | PNG/TIFF/JPEG codes + EXIF, Radiance `.hdr`, OpenEXR, PFM, float TIFF, exposure lists, response CSV |
 //! | calibrate | [`calibrate`] | Debevec–Malik response recovery, sample selection |
-//! | merge | [`merge`] | Debevec log-domain merge, one fused pass with lookup tables |
+//! | merge | [`merge`] | Debevec, Robertson and noise-optimal merges, fused passes with lookup tables |
+//! | align | [`align`] | median-threshold-bitmap alignment, ghost masks |
 //! | tone map | [`tonemap`] | Reinhard 2002, min–max gamma, sRGB encoding |
+//! | evaluate | [`evaluate`] | re-exposure, leave-one-out exposure prediction |
 //! | virtual camera | [`simulate`] | scenes with known radiance, response curves, noise, quantisation |
 //! | pictures | [`viz`] | response-curve plots |
 //!
@@ -37,8 +39,10 @@
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
 
+pub use hdrkit_align as align;
 pub use hdrkit_calibrate as calibrate;
 pub use hdrkit_core as core;
+pub use hdrkit_evaluate as evaluate;
 pub use hdrkit_io as io;
 pub use hdrkit_merge as merge;
 pub use hdrkit_simulate as simulate;
