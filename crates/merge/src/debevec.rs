@@ -335,6 +335,14 @@ mod tests {
     }
 
     #[test]
+    fn the_clipping_mask_marks_what_the_report_counts() {
+        let stack = stack_from(&[1000.0, 1e-6, 1.0], &[0.1, 0.4]);
+        let resp = Response::linear(8, 1).unwrap();
+        let mask = crate::clipping_mask(&stack, &resp).unwrap();
+        assert_eq!(mask.data(), &[255, 128, 0]);
+    }
+
+    #[test]
     fn clipped_everywhere_takes_the_bounding_exposure() {
         let e = [1000.0, 1e-6];
         let times = [0.1, 0.4];

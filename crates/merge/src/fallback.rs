@@ -86,3 +86,46 @@ impl<'a> Fallback<'a> {
         (high, low)
     }
 }
+
+/// Where the clipped-everywhere policy applies, as a picture: 0 where every channel has a usable
+/// exposure, 255 where some channel is clipped high in every exposure, 128 where some channel is
+/// black in every exposure (and none clipped high). A code is unusable when it is 0, the largest
+/// code, or maps to f⁻¹ = 0 — the rule every merge applies.
+pub fn clipping_mask(
+    stack: &ExposureStack,
+    response: &hdrkit_core::Response,
+) -> crate::Result<hdrkit_core::Image<u8>> {
+    let r = response
+        .resample(stack.bits())?
+        .with_channels(stack.channels())?;
+    let (n, ch, top) = (
+        stack.width() * stack.height(),
+        stack.channels(),
+        stack.levels() - 1,
+    );
+    let t = stack.times();
+    let shortest = (0..t.len())
+        .min_by(|&a, &b| t[a].total_cmp(&t[b]))
+        .unwrap_or(0);
+    let usable = |c: usize, z: usize| z > 0 && z < top && r.channel(c)[z] > 0.0;
+    let mut mask = hdrkit_core::Image::<u8>::new(stack.width(), stack.height(), 1);
+    for (p, m) in mask.data_mut().iter_mut().enumerate().take(n) {
+        let mut class = 0u8;
+        for c in 0..ch {
+            if stack
+                .frames()
+                .iter()
+                .any(|f| usable(c, f.image.code(p, c) as usize))
+            {
+                continue;
+            }
+            if stack.frames()[shortest].image.code(p, c) as usize >= stack.levels() / 2 {
+                class = 255;
+            } else if class == 0 {
+                class = 128;
+            }
+        }
+        *m = class;
+    }
+    Ok(mask)
+}

@@ -19,4 +19,5 @@ pub mod robertson;
 
 pub use debevec::{merge_debevec, merge_debevec_masked, MergeParams, MergeReport};
 pub use error::{MergeError, Result};
+pub use fallback::clipping_mask;
 pub use noise::{merge_noise_optimal, NoiseMerge, NoiseMergeParams, NoiseModel, NoiseSource};
