@@ -34,6 +34,13 @@ pub enum Curve {
     /// interpolation; exposures below the table's value at code 0 give code 0. A one-channel table
     /// serves every channel; otherwise channel `c` uses table `c`.
     Table(Response),
+    /// An **inverse** response given as a polynomial on the normalised code (Mitsunaga & Nayar's
+    /// model, REFERENCE §1.3): `x = p(y) / p(1)` with `p(y) = Σ_n c_n yⁿ`, coefficients `c_0, c_1, …`
+    /// in increasing power. `p` must be strictly increasing on `[0, 1]` with `p(0) ≥ 0` (checked
+    /// on a grid of 4097 codes); the forward curve inverts it numerically (bracketed Newton, to
+    /// about 1e-15). A positive `c_0` is an exposure floor: exposures below `p(0)/p(1)` give code
+    /// 0. Gives a ground truth of known polynomial order.
+    Polynomial(Vec<f64>),
 }
 
 impl Default for Curve {
@@ -44,8 +51,9 @@ impl Default for Curve {
 }
 
 impl Curve {
-    /// Parses `linear`, `gamma` (2.2), `gamma:<γ>`, `srgb`, `filmic` (contrast 1.6) or
-    /// `filmic:<contrast>`, case-insensitively. Tables are built with [`Curve::Table`] from a
+    /// Parses `linear`, `gamma` (2.2), `gamma:<γ>`, `srgb`, `filmic` (contrast 1.6),
+    /// `filmic:<contrast>` or `poly:<c0>,<c1>,…` (an inverse-response polynomial,
+    /// [`Curve::Polynomial`]), case-insensitively. Tables are built with [`Curve::Table`] from a
     /// response read elsewhere (this crate does no file I/O).
     pub fn parse(spec: &str) -> Result<Curve> {
         let s = spec.trim().to_ascii_lowercase();
@@ -64,6 +72,11 @@ impl Curve {
             ("gamma", Some(a)) => Curve::Gamma(number(a)?),
             ("filmic", None) => Curve::Filmic(FILMIC_DEFAULT_CONTRAST),
             ("filmic", Some(a)) => Curve::Filmic(number(a)?),
+            ("poly" | "polynomial", Some(a)) => Curve::Polynomial(
+                a.split(',')
+                    .map(|v| number(v.trim()))
+                    .collect::<Result<Vec<f64>>>()?,
+            ),
             _ => return Err(SimError::UnknownCurve(spec.to_string())),
         };
         curve.validate()?;
@@ -78,11 +91,19 @@ impl Curve {
             Curve::Srgb => "srgb".into(),
             Curve::Filmic(c) => format!("filmic:{c}"),
             Curve::Table(_) => "table".into(),
+            Curve::Polynomial(c) => format!(
+                "poly:{}",
+                c.iter()
+                    .map(|v| v.to_string())
+                    .collect::<Vec<_>>()
+                    .join(",")
+            ),
         }
     }
 
     /// Checks the parameters: γ and contrast finite and positive; a table whose top value is
-    /// positive.
+    /// positive; a polynomial with finite coefficients that is strictly increasing on `[0, 1]`
+    /// from `p(0) ≥ 0`.
     pub fn validate(&self) -> Result<()> {
         self.prepare().map(|_| ())
     }
@@ -148,6 +169,7 @@ impl Curve {
                     .collect::<Result<Vec<_>>>()?;
                 Prepared::Table(tables)
             }
+            Curve::Polynomial(c) => Prepared::Polynomial(PolyCurve::new(c)?),
         })
     }
 }
@@ -205,6 +227,102 @@ pub(crate) enum Prepared {
     Srgb,
     Filmic(f64),
     Table(Vec<Vec<f64>>),
+    Polynomial(PolyCurve),
+}
+
+/// Grid intervals of [`PolyCurve`]'s bracketing table.
+const POLY_GRID: usize = 4096;
+
+/// An inverse-response polynomial normalised to `p(1) = 1`, with its values on a grid of codes
+/// (the brackets of the numerical inversion).
+#[derive(Clone, Debug)]
+pub(crate) struct PolyCurve {
+    /// Coefficients in increasing power, divided by `p(1)`.
+    c: Vec<f64>,
+    /// `p(k / POLY_GRID)` for `k = 0..=POLY_GRID`.
+    grid: Vec<f64>,
+}
+
+impl PolyCurve {
+    fn new(c: &[f64]) -> Result<PolyCurve> {
+        if c.len() < 2 || c.iter().any(|v| !v.is_finite()) {
+            return Err(SimError::Parameter(format!(
+                "a response polynomial needs at least two finite coefficients, got {c:?}"
+            )));
+        }
+        let top: f64 = c.iter().sum();
+        if !(top.is_finite() && top > 0.0) {
+            return Err(SimError::Parameter(format!(
+                "the response polynomial {c:?} is not positive at code 1"
+            )));
+        }
+        let c: Vec<f64> = c.iter().map(|v| v / top).collect();
+        let grid: Vec<f64> = (0..=POLY_GRID)
+            .map(|k| horner(&c, k as f64 / POLY_GRID as f64))
+            .collect();
+        if grid[0] < 0.0 {
+            return Err(SimError::Parameter(format!(
+                "the response polynomial is negative at code 0 ({})",
+                grid[0]
+            )));
+        }
+        if let Some(k) = grid.windows(2).position(|w| w[1] <= w[0]) {
+            return Err(SimError::Parameter(format!(
+                "the response polynomial is not increasing near code {:.4}",
+                k as f64 / POLY_GRID as f64
+            )));
+        }
+        Ok(PolyCurve { c, grid })
+    }
+
+    /// `p(y)` and `p'(y)`.
+    fn eval(&self, y: f64) -> (f64, f64) {
+        let (mut v, mut d) = (0.0, 0.0);
+        for &a in self.c.iter().rev() {
+            d = d * y + v;
+            v = v * y + a;
+        }
+        (v, d)
+    }
+
+    /// The code `y ∈ [0, 1]` with `p(y) = x`, for `p(0) < x < 1`: bracketed by the grid, then
+    /// Newton steps kept inside the bracket (bisection when a step would leave it).
+    fn solve(&self, x: f64) -> f64 {
+        let g = &self.grid;
+        let k = g.partition_point(|&v| v < x).clamp(1, POLY_GRID);
+        let step = 1.0 / POLY_GRID as f64;
+        let (mut lo, mut hi) = ((k - 1) as f64 * step, k as f64 * step);
+        let mut y = lo + step * ((x - g[k - 1]) / (g[k] - g[k - 1])).clamp(0.0, 1.0);
+        for _ in 0..60 {
+            let (v, d) = self.eval(y);
+            let r = v - x;
+            if r == 0.0 {
+                break;
+            }
+            if r > 0.0 {
+                hi = y;
+            } else {
+                lo = y;
+            }
+            let newton = y - r / d;
+            let next = if d > 0.0 && newton > lo && newton < hi {
+                newton
+            } else {
+                0.5 * (lo + hi)
+            };
+            if (next - y).abs() <= 1e-16 || hi - lo <= 1e-16 {
+                y = next;
+                break;
+            }
+            y = next;
+        }
+        y.clamp(0.0, 1.0)
+    }
+}
+
+/// `Σ c_n yⁿ` by Horner's rule.
+fn horner(c: &[f64], y: f64) -> f64 {
+    c.iter().rev().fold(0.0, |acc, &a| acc * y + a)
 }
 
 impl Prepared {
@@ -261,6 +379,13 @@ impl Prepared {
                 let f = (x - n[k - 1]) / (n[k] - n[k - 1]);
                 ((k - 1) as f64 + f) / (n.len() - 1) as f64
             }
+            Prepared::Polynomial(p) => {
+                if x <= p.grid[0] {
+                    0.0
+                } else {
+                    p.solve(x)
+                }
+            }
         }
     }
 
@@ -291,6 +416,7 @@ impl Prepared {
                 let f = s - i as f64;
                 n[i] * (1.0 - f) + n[i + 1] * f
             }
+            Prepared::Polynomial(p) => horner(&p.c, y),
         }
     }
 }
@@ -306,6 +432,7 @@ mod tests {
             Curve::Gamma(1.8),
             Curve::Srgb,
             Curve::Filmic(1.6),
+            Curve::Polynomial(vec![0.0, 0.3, 0.5, 0.2]),
         ]
     }
 
@@ -427,5 +554,48 @@ mod tests {
                 .validate()
                 .is_err()
         );
+    }
+
+    #[test]
+    fn polynomial_curves_parse_validate_and_invert() {
+        let c = Curve::parse("poly:0, 0.25,0.5,0.25").unwrap();
+        assert_eq!(c, Curve::Polynomial(vec![0.0, 0.25, 0.5, 0.25]));
+        assert_eq!(Curve::parse(&c.name()).unwrap(), c);
+        // Coefficients are scaled to p(1) = 1; a positive c0 is an exposure floor.
+        let p = Curve::Polynomial(vec![0.1, 0.9, 1.0]).prepare().unwrap();
+        assert!((p.inverse(1.0, 0) - 1.0).abs() < 1e-15);
+        assert!((p.inverse(0.0, 0) - 0.05).abs() < 1e-15);
+        assert_eq!(p.forward(0.04, 0), 0.0);
+        for i in 0..=1000 {
+            let y = i as f64 / 1000.0;
+            assert!((p.forward(p.inverse(y, 0), 0) - y).abs() < 1e-12, "y={y}");
+        }
+        // The table of an order-5 polynomial is the polynomial at the codes, mid code 1.
+        let c5 = vec![0.0, 0.4, 0.2, 0.3, -0.2, 0.3];
+        let r = Curve::Polynomial(c5.clone())
+            .inverse_response(12, 1)
+            .unwrap();
+        let at = |y: f64| horner(&c5, y);
+        for z in (0..4096).step_by(37) {
+            let want = at(z as f64 / 4095.0) / at(2048.0 / 4095.0);
+            assert!((r.channel(0)[z] - want).abs() < 1e-12, "code {z}");
+        }
+        for bad in [
+            vec![0.0],
+            vec![0.0, f64::NAN],
+            vec![-0.1, 1.1],
+            vec![0.0, 2.0, -2.0], // decreasing above 0.5
+            vec![0.0, -1.0],
+        ] {
+            assert!(
+                matches!(
+                    Curve::Polynomial(bad.clone()).validate(),
+                    Err(SimError::Parameter(_))
+                ),
+                "{bad:?}"
+            );
+        }
+        assert!(Curve::parse("poly:0,x").is_err());
+        assert!(Curve::parse("poly").is_err());
     }
 }
