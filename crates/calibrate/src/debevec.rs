@@ -130,7 +130,7 @@ pub fn calibrate_debevec(
 
     let mut tables = Vec::new();
     let mut report = DebevecReport {
-        samples: samples.points.len(),
+        samples: samples.len(),
         solve_levels: levels,
         usable_observations: vec![],
         rms_log_residual: vec![],
