@@ -52,7 +52,7 @@ pub struct StackArgs {
 impl StackArgs {
     /// Resolves times with their precedence, refuses an `output` that is one of the inputs, and
     /// decodes every image into a validated stack.
-    pub fn load(&self, output: &Path) -> Result<ExposureStack> {
+    pub fn load(&self, output: Option<&Path>) -> Result<ExposureStack> {
         if self.images.is_empty() && self.exposures.is_none() {
             anyhow::bail!("no images given: pass IMAGES... or --exposures FILE");
         }
@@ -66,7 +66,9 @@ impl StackArgs {
             .map(|(p, _)| p.clone())
             .chain(self.exposures.clone())
             .collect();
-        check_output_not_input(output, &inputs)?;
+        if let Some(out) = output {
+            check_output_not_input(out, &inputs)?;
+        }
         let stack = hdrkit_io::load_stack(&list)?;
         let Some(bits) = self.bits else {
             let max = stack

@@ -462,3 +462,132 @@ fn raw_codes_in_16_bit_files_take_their_declared_depth() {
     );
     assert_fails(&o, &["frame_", "10-bit"], Some(&out));
 }
+
+#[test]
+fn merge_methods_uncertainty_mask_reexpose_and_check_stack() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let sim = simulated(d);
+    let list = sim.join("exposures.txt");
+    let l = list.to_str().unwrap();
+    for method in ["debevec", "robertson", "noise-optimal"] {
+        let out = d.join(format!("{method}.exr"));
+        let o = hdrkit(
+            &[
+                "--json",
+                "merge",
+                "--method",
+                method,
+                "--exposures",
+                l,
+                "-o",
+                out.to_str().unwrap(),
+            ],
+            d,
+        );
+        assert!(o.status.success(), "{method}: {}", stderr(&o));
+        assert!(out.is_file());
+    }
+    let (map, unc, mask) = (d.join("n.exr"), d.join("unc.exr"), d.join("mask.png"));
+    let o = hdrkit(
+        &[
+            "--json",
+            "merge",
+            "--method",
+            "noise-optimal",
+            "--exposures",
+            l,
+            "-o",
+            map.to_str().unwrap(),
+            "--uncertainty",
+            unc.to_str().unwrap(),
+            "--mask",
+            mask.to_str().unwrap(),
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(j["noise_model"]["shot"].as_f64().unwrap() >= 0.0);
+    let rel = hdrkit_io::read_radiance(&unc).unwrap();
+    let finite: Vec<f32> = rel
+        .data()
+        .iter()
+        .copied()
+        .filter(|v| v.is_finite())
+        .collect();
+    let median = hdrkit_core::stats::median(&finite).unwrap();
+    assert!(
+        median > 0.0 && median < 0.2,
+        "median relative uncertainty {median}"
+    );
+    assert_eq!(hdrkit_io::read_codes(&mask).unwrap().channels(), 1);
+    // --uncertainty only makes sense for the noise-optimal merge.
+    let o = hdrkit(
+        &[
+            "merge",
+            "--exposures",
+            l,
+            "-o",
+            map.to_str().unwrap(),
+            "--uncertainty",
+            unc.to_str().unwrap(),
+        ],
+        d,
+    );
+    assert_fails(&o, &["noise-optimal"], None);
+
+    // Re-exposing the map to a frame's own time predicts that frame.
+    let resp = d.join("r.csv");
+    let o = hdrkit(
+        &["calibrate", "--exposures", l, "-o", resp.to_str().unwrap()],
+        d,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let first = std::fs::read_to_string(&list).unwrap();
+    let (name, time) = first
+        .lines()
+        .find(|l| !l.starts_with('#'))
+        .unwrap()
+        .split_once(' ')
+        .unwrap();
+    let pred = d.join("pred.png");
+    let o = hdrkit(
+        &[
+            "--json",
+            "reexpose",
+            map.to_str().unwrap(),
+            "--response",
+            resp.to_str().unwrap(),
+            "--time",
+            time,
+            "-o",
+            pred.to_str().unwrap(),
+            "--compare",
+            sim.join(name).to_str().unwrap(),
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(j["compare"]["psnr_db"].as_f64().unwrap() > 30.0, "{j}");
+
+    let o = hdrkit(
+        &[
+            "--json",
+            "check-stack",
+            "--merge",
+            "noise-optimal",
+            "--exposures",
+            l,
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    // This stack is 6 stops apart, so a held-out frame is predicted across a 12-stop gap: only
+    // sanity is asserted here; the figures on real stacks are in docs/RESULTS.md.
+    assert_eq!(j["frames"].as_array().unwrap().len(), 5);
+    assert_eq!(j["merge"], "noise-optimal");
+    assert!(j["mean_psnr_db"].as_f64().unwrap() > 10.0, "{j}");
+}

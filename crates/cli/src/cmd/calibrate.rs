@@ -1,7 +1,7 @@
 //! `hdrkit calibrate`: recover the inverse camera response from an exposure stack.
 
 use crate::common::{say, Ctx, StackArgs};
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use clap::{Args as ClapArgs, ValueEnum};
 use hdrkit_calibrate::{calibrate_debevec, DebevecParams, DebevecReport, Sampling};
 use hdrkit_core::{ExposureStack, Response, Weight};
@@ -62,8 +62,9 @@ pub struct CalibArgs {
     pub seed: u64,
     /// Code weight: hat (Debevec & Malik, 0 at both ends), triangle (OpenCV's, never 0),
     /// robertson (Robertson's Gaussian, 0 at both ends) or gaussian[:SIGMA] (normalised codes, σ 0.2).
-    #[arg(long, default_value = "hat", value_parser = parse_weight)]
-    pub weight: String,
+    /// Default: hat (robertson for the Robertson merge).
+    #[arg(long, value_parser = parse_weight)]
+    pub weight: Option<String>,
 }
 
 impl CalibArgs {
@@ -77,9 +78,7 @@ impl CalibArgs {
                 radius: self.patch_radius,
             },
         };
-        let Some(weight) = Weight::parse(&self.weight) else {
-            bail!("unknown weight '{}'", self.weight)
-        };
+        let weight = self.weight_or(Weight::Hat)?;
         Ok(DebevecParams {
             samples: self.samples,
             lambda: self.lambda,
@@ -87,6 +86,16 @@ impl CalibArgs {
             weight,
             ..Default::default()
         })
+    }
+}
+
+impl CalibArgs {
+    /// The --weight given, or `default`.
+    pub fn weight_or(&self, default: Weight) -> Result<Weight> {
+        match &self.weight {
+            None => Ok(default),
+            Some(w) => Weight::parse(w).ok_or_else(|| anyhow::anyhow!("unknown weight '{w}'")),
+        }
     }
 }
 
@@ -137,7 +146,7 @@ pub fn write_plot(
 }
 
 pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
-    let stack = a.stack.load(&a.output)?;
+    let stack = a.stack.load(Some(&a.output))?;
     let clock = std::time::Instant::now();
     let (response, rep) = calibrate(&stack, &a.calib)?;
     let calibrate_ms = clock.elapsed().as_secs_f64() * 1e3;
@@ -178,7 +187,7 @@ impl Default for CalibArgs {
             sampling: "patches".into(),
             patch_radius: 1,
             seed: 0,
-            weight: "hat".into(),
+            weight: None,
         }
     }
 }

@@ -2,10 +2,13 @@
 
 use crate::cmd::calibrate::{calibrate, report_json, CalibArgs};
 use crate::common::{progress_bar, say, Ctx, StackArgs};
-use anyhow::{bail, Result};
+use anyhow::Result;
 use clap::{Args as ClapArgs, ValueEnum};
-use hdrkit_core::Weight;
-use hdrkit_merge::{merge_debevec, MergeParams};
+use hdrkit_core::{ExposureStack, Image, Radiance, Response, Weight};
+use hdrkit_merge::{
+    merge_debevec_masked, merge_noise_optimal, robertson::merge_robertson,
+    robertson::RobertsonMergeParams, MergeParams, MergeReport, NoiseMergeParams,
+};
 use serde_json::json;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -18,7 +21,8 @@ fn ms(t: Instant) -> f64 {
 ///
 /// Without --response the response is first recovered from the same images (the calibration
 /// options apply). Pixels black or clipped in every exposure take the longest or shortest
-/// exposure's estimate (an upper or lower bound) and are counted in the report.
+/// exposure's estimate (an upper or lower bound), are counted in the report and can be drawn
+/// with --mask.
 ///
 /// Example: hdrkit merge --response response.csv --times 1/30,1/8,1/2,2 a.jpg b.jpg c.jpg d.jpg -o out.exr
 #[derive(ClapArgs, Debug)]
@@ -29,9 +33,20 @@ pub struct Args {
     /// Inverse response CSV (hdrkit's `code,r,g,b` or OpenCV's headerless B,G,R table).
     #[arg(long, value_name = "CSV")]
     pub response: Option<PathBuf>,
-    /// Share one weight per pixel, averaged over channels (as OpenCV's MergeDebevec).
+    /// Share one weight per pixel, averaged over channels (as OpenCV's MergeDebevec; debevec only).
     #[arg(long)]
     pub shared_weight: bool,
+    /// Also write the uncertainty of every value (noise-optimal only): the relative standard
+    /// error σ/x, or the variance with --uncertainty-kind variance; +inf where no exposure was
+    /// usable.
+    #[arg(long, value_name = "FILE")]
+    pub uncertainty: Option<PathBuf>,
+    /// What --uncertainty holds.
+    #[arg(long, value_enum, default_value_t = UncertaintyKind::Relative)]
+    pub uncertainty_kind: UncertaintyKind,
+    /// Also write a PNG marking pixels clipped in every exposure (255 clipped high, 128 black).
+    #[arg(long, value_name = "PNG")]
+    pub mask: Option<PathBuf>,
     /// Benchmarking: run the merge this many times and report the median time in --json
     /// (`timing_ms.merge`), as a peer's in-process timing would (decoding excluded).
     #[arg(long, default_value_t = 1, value_name = "N", hide_short_help = true)]
@@ -49,16 +64,110 @@ pub struct Args {
 }
 
 /// Merge methods.
-#[derive(Clone, Copy, Debug, ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, ValueEnum)]
 pub enum Method {
-    /// Debevec & Malik 1997: weighted average of ln f⁻¹(z) − ln t.
+    /// Debevec & Malik 1997: weighted average of ln f⁻¹(z) − ln t (hat weight by default).
     Debevec,
+    /// Robertson et al. 2003: Σ w·t·f⁻¹(z) / Σ w·t² (Robertson weight by default).
+    Robertson,
+    /// Inverse-variance weights from a noise model fitted to the stack (Granados et al. 2010);
+    /// lowest noise, with a per-value uncertainty.
+    NoiseOptimal,
+}
+
+impl Method {
+    /// The name as given on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Debevec => "debevec",
+            Method::Robertson => "robertson",
+            Method::NoiseOptimal => "noise-optimal",
+        }
+    }
+}
+
+/// What the uncertainty file holds.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum UncertaintyKind {
+    /// Relative standard error σ/x.
+    Relative,
+    /// Variance σ² in radiance units squared.
+    Variance,
+}
+
+/// A merge's outputs.
+pub struct Merged {
+    /// The radiance map.
+    pub radiance: Radiance,
+    /// Clipping counts.
+    pub report: MergeReport,
+    /// Variance per value (noise-optimal only).
+    pub variance: Option<Radiance>,
+    /// The noise model (noise-optimal only), as JSON.
+    pub noise_model: Option<serde_json::Value>,
+}
+
+/// Runs one merge method; shared with `check-stack` and `demo`.
+pub fn merge_with(
+    method: Method,
+    stack: &ExposureStack,
+    response: &Response,
+    weight: Option<Weight>,
+    shared_weight: bool,
+    masks: Option<&[Image<u8>]>,
+    progress: hdrkit_core::Progress<'_>,
+) -> Result<Merged> {
+    let plain = |(radiance, report)| Merged {
+        radiance,
+        report,
+        variance: None,
+        noise_model: None,
+    };
+    Ok(match method {
+        Method::Debevec => {
+            let p = MergeParams {
+                weight: weight.unwrap_or(Weight::Hat),
+                shared_weight,
+            };
+            plain(merge_debevec_masked(stack, response, &p, masks, progress)?)
+        }
+        Method::Robertson => {
+            if masks.is_some() {
+                anyhow::bail!("the Robertson merge does not take ghost masks yet; use --method debevec or noise-optimal");
+            }
+            let p = RobertsonMergeParams {
+                weight: weight.unwrap_or(Weight::Robertson),
+            };
+            plain(merge_robertson(stack, response, &p, progress)?)
+        }
+        Method::NoiseOptimal => {
+            let m = merge_noise_optimal(
+                stack,
+                response,
+                &NoiseMergeParams::default(),
+                masks,
+                progress,
+            )?;
+            Merged {
+                radiance: m.radiance,
+                report: m.report,
+                variance: Some(m.variance),
+                noise_model: Some(json!({ "shot": m.model.shot, "read": m.model.read })),
+            }
+        }
+    })
 }
 
 pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
     hdrkit_io::check_radiance_output(&a.output)?;
+    if let Some(u) = &a.uncertainty {
+        if a.method != Method::NoiseOptimal {
+            anyhow::bail!("--uncertainty needs --method noise-optimal");
+        }
+        hdrkit_io::check_radiance_output(u)?;
+    }
     let clock = Instant::now();
-    let stack = a.stack.load(&a.output)?;
+    let stack = a.stack.load(Some(&a.output))?;
     let decode_ms = ms(clock);
     let clock = Instant::now();
     let (response, calibration) = match &a.response {
@@ -69,55 +178,85 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         }
     };
     let calibrate_ms = ms(clock);
-    let Some(weight) = Weight::parse(&a.calib.weight) else {
-        bail!("unknown weight '{}'", a.calib.weight)
-    };
-    let params = MergeParams {
-        weight,
-        shared_weight: a.shared_weight,
-    };
+    let weight = a
+        .calib
+        .weight
+        .as_ref()
+        .map(|_| a.calib.weight_or(Weight::Hat))
+        .transpose()?;
     let bar = progress_bar(ctx, stack.height() as u64, "merging");
     let mut runs = Vec::new();
     let mut result = None;
     for _ in 0..a.repeat.max(1) {
         let clock = Instant::now();
-        result = Some(merge_debevec(&stack, &response, &params, &|d, _| {
-            bar.set_position(d)
-        })?);
+        let m = merge_with(
+            a.method,
+            &stack,
+            &response,
+            weight,
+            a.shared_weight,
+            None,
+            &|d, _| bar.set_position(d),
+        )?;
         runs.push(ms(clock));
+        result = Some(m);
     }
-    let (radiance, rep) = result.expect("at least one run");
+    let merged = result.expect("at least one run");
     runs.sort_by(f64::total_cmp);
     let merge_ms = runs[runs.len() / 2];
     bar.finish_and_clear();
     let clock = Instant::now();
     hdrkit_io::write_radiance_with(
         &a.output,
-        &radiance,
+        &merged.radiance,
         &hdrkit_io::WriteOptions { exr_half: a.half },
     )?;
     let write_ms = ms(clock);
+    if let (Some(path), Some(var)) = (&a.uncertainty, &merged.variance) {
+        let map = match a.uncertainty_kind {
+            UncertaintyKind::Variance => var.clone(),
+            UncertaintyKind::Relative => {
+                let mut rel = var.clone();
+                for (r, &x) in rel.data_mut().iter_mut().zip(merged.radiance.data()) {
+                    *r = if x > 0.0 { r.sqrt() / x } else { f32::INFINITY };
+                }
+                rel
+            }
+        };
+        hdrkit_io::write_radiance(path, &map)?;
+        say(format!("wrote {}", path.display()));
+    }
+    if let Some(path) = &a.mask {
+        let mask = hdrkit_merge::clipping_mask(&stack, &response)?;
+        hdrkit_io::write_png8(path, mask.width(), mask.height(), 1, mask.data())?;
+        say(format!("wrote {}", path.display()));
+    }
+    let rep = &merged.report;
     say(format!(
-        "merged {} exposures ({}x{}) into {}; {} pixels clipped high and {} black in every exposure",
+        "merged {} exposures ({}x{}) with {} into {}; {} pixels clipped high and {} black in every exposure",
         stack.len(),
         stack.width(),
         stack.height(),
+        a.method.name(),
         a.output.display(),
         rep.clipped_high,
         rep.clipped_low
     ));
     ctx.emit(json!({
         "command": "merge",
-        "method": "debevec",
+        "method": a.method.name(),
         "images": stack.len(),
         "width": stack.width(),
         "height": stack.height(),
         "channels": stack.channels(),
         "output": a.output,
-        "weight": weight.name(),
+        "uncertainty": a.uncertainty,
+        "mask": a.mask,
+        "weight": weight.map(|w| w.name()),
         "pixels": rep.pixels,
         "clipped_high": rep.clipped_high,
         "clipped_low": rep.clipped_low,
+        "noise_model": merged.noise_model,
         "calibration": calibration.as_ref().map(report_json),
         "threads": rayon::current_num_threads(),
         "timing_ms": { "decode": decode_ms, "calibrate": calibrate_ms, "merge": merge_ms, "write": write_ms },

@@ -1,8 +1,10 @@
 //! One module per subcommand.
 
 pub mod calibrate;
+pub mod check_stack;
 pub mod demo;
 pub mod info;
 pub mod merge;
+pub mod reexpose;
 pub mod simulate;
 pub mod tonemap;

@@ -1,0 +1,99 @@
+//! `hdrkit check-stack`: leave-one-out exposure prediction on a real stack.
+
+use crate::cmd::calibrate::{calibrate, CalibArgs};
+use crate::cmd::merge::{merge_with, Method as MergeMethod};
+use crate::common::{say, Ctx, StackArgs};
+use anyhow::Result;
+use clap::Args as ClapArgs;
+use hdrkit_core::Weight;
+use hdrkit_evaluate::{check_stack, WellExposed};
+use serde_json::json;
+use std::path::PathBuf;
+
+/// Check a calibration and merge on real photos: predict each exposure from the others.
+///
+/// For every frame, the other frames are calibrated (unless --response is given) and merged, the
+/// radiance map is re-exposed to the held-out time through the recovered response, and the
+/// prediction is compared with the real frame over its well-exposed values (5..95 % of the
+/// code range): PSNR (peak = largest code) and mean absolute code error. No reference map is
+/// needed, and the held-out frame never informs its own prediction.
+///
+/// Example: hdrkit check-stack --merge noise-optimal --exposures stack.txt --json
+#[derive(ClapArgs, Debug)]
+pub struct Args {
+    /// Merge method under test.
+    #[arg(long, value_enum, default_value_t = MergeMethod::Debevec)]
+    pub merge: MergeMethod,
+    /// Use this response instead of calibrating on each sub-stack.
+    #[arg(long, value_name = "CSV")]
+    pub response: Option<PathBuf>,
+    #[command(flatten)]
+    pub calib: CalibArgs,
+    #[command(flatten)]
+    pub stack: StackArgs,
+}
+
+pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
+    let stack = a.stack.load(None)?;
+    let fixed = a
+        .response
+        .as_deref()
+        .map(hdrkit_io::read_response)
+        .transpose()?;
+    let weight = a
+        .calib
+        .weight
+        .as_ref()
+        .map(|_| a.calib.weight_or(Weight::Hat))
+        .transpose()?;
+    let held = check_stack(&stack, WellExposed::default(), |sub| -> Result<_> {
+        let response = match &fixed {
+            Some(r) => r.clone(),
+            None => calibrate(sub, &a.calib)?.0,
+        };
+        let merged = merge_with(
+            a.merge,
+            sub,
+            &response,
+            weight,
+            false,
+            None,
+            &hdrkit_core::no_progress,
+        )?;
+        Ok((response, merged.radiance))
+    })?;
+    say(format!(
+        "{:<40} {:>12} {:>10} {:>10}",
+        "held-out frame", "time (s)", "PSNR dB", "MAE codes"
+    ));
+    for h in &held {
+        say(format!(
+            "{:<40} {:>12.6} {:>10.2} {:>10.3}",
+            h.name, h.time, h.prediction.psnr_db, h.prediction.mean_abs_code_error
+        ));
+    }
+    let mean = |f: &dyn Fn(&hdrkit_evaluate::HeldOut) -> f64| {
+        held.iter().map(f).sum::<f64>() / held.len() as f64
+    };
+    let (psnr, mae) = (
+        mean(&|h| h.prediction.psnr_db),
+        mean(&|h| h.prediction.mean_abs_code_error),
+    );
+    say(format!(
+        "{:<40} {:>12} {:>10.2} {:>10.3}",
+        "mean", "", psnr, mae
+    ));
+    ctx.emit(json!({
+        "command": "check-stack",
+        "merge": a.merge.name(),
+        "calibration": if fixed.is_some() { "given" } else { "debevec" },
+        "frames": held.iter().map(|h| json!({
+            "frame": h.frame, "name": h.name, "time": h.time,
+            "psnr_db": h.prediction.psnr_db, "mean_abs_code_error": h.prediction.mean_abs_code_error,
+            "values": h.prediction.values,
+        })).collect::<Vec<_>>(),
+        "mean_psnr_db": psnr,
+        "mean_abs_code_error": mae,
+    }));
+    Ok(())
+}
