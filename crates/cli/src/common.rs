@@ -69,7 +69,13 @@ impl StackArgs {
         if let Some(out) = output {
             check_output_not_input(out, &inputs)?;
         }
-        let stack = hdrkit_io::load_stack(&list)?;
+        let stack = self.declare_bits(hdrkit_io::load_stack(&list)?)?;
+        stack.check_exposure_order()?;
+        Ok(stack)
+    }
+
+    /// Applies --bits, or hints at it when 16-bit files hold few bits.
+    fn declare_bits(&self, stack: ExposureStack) -> Result<ExposureStack> {
         let Some(bits) = self.bits else {
             let max = stack
                 .frames()
@@ -100,6 +106,37 @@ impl StackArgs {
             .collect::<Result<Vec<_>>>()?;
         Ok(ExposureStack::new(frames)?)
     }
+}
+
+/// Reads a response file for `stack`: its bit depth must be the stack's (a response recovered
+/// from other data rarely fits), unless `resample` allows interpolating it to the stack's depth.
+pub fn read_response_for(
+    path: &Path,
+    stack: &ExposureStack,
+    resample: bool,
+) -> Result<hdrkit_core::Response> {
+    let r = hdrkit_io::read_response(path)?;
+    if r.bits() != stack.bits() && !resample {
+        anyhow::bail!(
+            "{}: a {}-bit response ({} rows) for {}-bit images; pass --bits if the images hold {}-bit codes, \
+             or --resample-response to interpolate the curve to {} bits",
+            path.display(),
+            r.bits(),
+            r.levels(),
+            stack.bits(),
+            r.bits(),
+            stack.bits()
+        );
+    }
+    if r.channels() != 1 && r.channels() != stack.channels() {
+        anyhow::bail!(
+            "{}: a {}-channel response for {}-channel images",
+            path.display(),
+            r.channels(),
+            stack.channels()
+        );
+    }
+    Ok(r)
 }
 
 /// A progress bar on stderr, drawn only when stderr is a terminal and `--json` is off.

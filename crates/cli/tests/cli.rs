@@ -314,6 +314,52 @@ fn bad_input_fails_clearly_and_leaves_nothing() {
     // A single image.
     let o = hdrkit(&["merge", "--times", "1", &f(0), "-o", o_s], d);
     assert_fails(&o, &["at least 2"], Some(&out));
+    // Times in the wrong order: the brighter frame given the shorter time.
+    let o = hdrkit(&["merge", "--times", "2,1", &f(1), &f(2), "-o", o_s], d);
+    assert_fails(&o, &["frame_01.png", "swapped"], Some(&out));
+    // A response of the wrong length, or of another bit depth than the images.
+    let short = d.join("short.csv");
+    std::fs::write(&short, "code,y\n0,0\n1,1\n2,2\n").unwrap();
+    let o = hdrkit(
+        &[
+            "merge",
+            "--response",
+            short.to_str().unwrap(),
+            "--times",
+            "1,2",
+            &f(0),
+            &f(1),
+            "-o",
+            o_s,
+        ],
+        d,
+    );
+    assert_fails(&o, &["short.csv", "3 rows"], Some(&out));
+    let deep = d.join("deep.csv");
+    let rows: String = (0..4096)
+        .map(|z| format!("{z},{}\n", z as f64 / 2048.0))
+        .collect();
+    std::fs::write(&deep, format!("code,y\n{rows}")).unwrap();
+    let o = hdrkit(
+        &[
+            "merge",
+            "--response",
+            deep.to_str().unwrap(),
+            "--times",
+            "1,2",
+            &f(0),
+            &f(1),
+            "-o",
+            o_s,
+        ],
+        d,
+    );
+    assert_fails(
+        &o,
+        &["deep.csv", "12-bit response", "--resample-response"],
+        Some(&out),
+    );
+
     // Missing time for an image (no EXIF in PNG).
     let o = hdrkit(&["merge", &f(0), &f(1), "-o", o_s], d);
     assert_fails(&o, &["frame_00.png"], Some(&out));

@@ -121,6 +121,37 @@ impl ExposureStack {
     pub fn times(&self) -> Vec<f64> {
         self.frames.iter().map(|f| f.time).collect()
     }
+
+    /// Checks that brightness grows with exposure time: with the frames sorted by time, the mean
+    /// code of a longer exposure must not fall below that of a shorter one by more than 2 % of the
+    /// code range (noise and clipping never do that; swapped or mislabelled times do).
+    pub fn check_exposure_order(&self) -> Result<()> {
+        let mean = |f: &Frame| {
+            let d = f.image.data();
+            let step = (d.len() / 100_000).max(1);
+            let (s, n) = (0..d.len())
+                .step_by(step)
+                .fold((0.0, 0usize), |(s, n), i| (s + d.get(i) as f64, n + 1));
+            s / n.max(1) as f64
+        };
+        let mut order: Vec<(f64, f64, &str)> = self
+            .frames
+            .iter()
+            .map(|f| (f.time, mean(f), f.name.as_str()))
+            .collect();
+        order.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let tol = 0.02 * (self.levels() - 1) as f64;
+        for p in order.windows(2) {
+            if p[1].1 < p[0].1 - tol {
+                return Err(CoreError::Stack(format!(
+                    "{} ({} s) is darker than {} ({} s) on average (mean code {:.1} < {:.1}): the exposure \
+                     times look swapped or wrong",
+                    p[1].2, p[1].0, p[0].2, p[0].0, p[1].1, p[0].1
+                )));
+            }
+        }
+        Ok(())
+    }
 }
 
 #[cfg(test)]
@@ -152,5 +183,21 @@ mod tests {
         let e = ExposureStack::new(vec![frame(2, 1.0, "a.png")]).unwrap_err();
         assert!(e.to_string().contains("a.png"), "{e}");
         assert!(ExposureStack::new(vec![frame(2, 1.0, "a"), frame(2, 0.5, "b")]).is_ok());
+    }
+
+    #[test]
+    fn swapped_times_are_caught() {
+        let img = |v: u8| CodeImage::from_u8(4, 4, 1, vec![v; 16]).unwrap();
+        let f = |v, t, n: &str| Frame {
+            image: img(v),
+            time: t,
+            name: n.into(),
+        };
+        let ok =
+            ExposureStack::new(vec![f(40, 1.0, "a"), f(90, 2.0, "b"), f(255, 4.0, "c")]).unwrap();
+        assert!(ok.check_exposure_order().is_ok());
+        let bad = ExposureStack::new(vec![f(40, 2.0, "a"), f(90, 1.0, "b")]).unwrap();
+        let e = bad.check_exposure_order().unwrap_err().to_string();
+        assert!(e.contains("a (2 s) is darker than b (1 s)"), "{e}");
     }
 }

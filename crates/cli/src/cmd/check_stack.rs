@@ -2,7 +2,7 @@
 
 use crate::cmd::calibrate::{calibrate, CalibArgs};
 use crate::cmd::merge::{merge_with, Method as MergeMethod};
-use crate::common::{say, Ctx, StackArgs};
+use crate::common::{read_response_for, say, Ctx, StackArgs};
 use anyhow::Result;
 use clap::Args as ClapArgs;
 use hdrkit_core::Weight;
@@ -27,6 +27,9 @@ pub struct Args {
     /// Use this response instead of calibrating on each sub-stack.
     #[arg(long, value_name = "CSV")]
     pub response: Option<PathBuf>,
+    /// Accept a response of another bit depth than the images, interpolated to theirs.
+    #[arg(long)]
+    pub resample_response: bool,
     #[command(flatten)]
     pub calib: CalibArgs,
     #[command(flatten)]
@@ -38,7 +41,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
     let fixed = a
         .response
         .as_deref()
-        .map(hdrkit_io::read_response)
+        .map(|p| read_response_for(p, &stack, a.resample_response))
         .transpose()?;
     let weight = a
         .calib

@@ -1,7 +1,7 @@
 //! `hdrkit merge`: an exposure stack to one radiance map.
 
 use crate::cmd::calibrate::{calibrate, report_json, CalibArgs};
-use crate::common::{progress_bar, say, Ctx, StackArgs};
+use crate::common::{progress_bar, read_response_for, say, Ctx, StackArgs};
 use anyhow::Result;
 use clap::{Args as ClapArgs, ValueEnum};
 use hdrkit_core::{ExposureStack, Image, Radiance, Response, Weight};
@@ -33,6 +33,9 @@ pub struct Args {
     /// Inverse response CSV (hdrkit's `code,r,g,b` or OpenCV's headerless B,G,R table).
     #[arg(long, value_name = "CSV")]
     pub response: Option<PathBuf>,
+    /// Accept a response of another bit depth than the images, interpolated to theirs.
+    #[arg(long)]
+    pub resample_response: bool,
     /// Share one weight per pixel, averaged over channels (as OpenCV's MergeDebevec; debevec only).
     #[arg(long)]
     pub shared_weight: bool,
@@ -171,7 +174,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
     let decode_ms = ms(clock);
     let clock = Instant::now();
     let (response, calibration) = match &a.response {
-        Some(p) => (hdrkit_io::read_response(p)?, None),
+        Some(p) => (read_response_for(p, &stack, a.resample_response)?, None),
         None => {
             let (r, rep) = calibrate(&stack, &a.calib)?;
             (r, Some(rep))
