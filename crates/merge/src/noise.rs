@@ -236,7 +236,8 @@ fn fit_noise_model(
 ) -> NoiseModel {
     const BINS: usize = 40;
     let (w, h, ch) = (stack.width(), stack.height(), stack.channels());
-    let step = ((w * h) as f64 / 200_000.0).sqrt().ceil().max(1.0) as usize;
+    // About 300 000 values in all (over every frame and channel) pin the two parameters.
+    let step = ((w * h * ch * stack.len()) as f64 / 300_000.0).sqrt().ceil().max(1.0) as usize;
     let mut samples: Vec<(f64, f64, f64)> = Vec::new(); // (predicted v, squared residual, quant)
     for (j, f) in stack.frames().iter().enumerate() {
         let time = stack.frames()[j].time;
@@ -250,7 +251,11 @@ fn fit_noise_model(
                     let z = f.image.code(p, c) as usize;
                     let q = t.quant[c][z];
                     let pred = estimate.data()[p * ch + c] as f64 * time;
-                    if q < 0.0 || pred.is_nan() || pred <= 0.0 || z < t.levels / 50 || z > t.levels - t.levels / 50
+                    if q < 0.0
+                        || pred.is_nan()
+                        || pred <= 0.0
+                        || z < t.levels / 50
+                        || z > t.levels - t.levels / 50
                     {
                         continue;
                     }
