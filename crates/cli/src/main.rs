@@ -45,6 +45,7 @@ enum Command {
     CheckStack(cmd::check_stack::Args),
     Reexpose(cmd::reexpose::Args),
     Info(cmd::info::Args),
+    Convert(cmd::convert::Args),
     Simulate(cmd::simulate::Args),
     Demo(cmd::demo::Args),
 }
@@ -67,6 +68,7 @@ fn main() -> std::process::ExitCode {
         Command::CheckStack(a) => cmd::check_stack::run(&ctx, a),
         Command::Reexpose(a) => cmd::reexpose::run(&ctx, a),
         Command::Info(a) => cmd::info::run(&ctx, a),
+        Command::Convert(a) => cmd::convert::run(&ctx, a),
         Command::Simulate(a) => cmd::simulate::run(&ctx, a),
         Command::Demo(a) => cmd::demo::run(&ctx, a),
     };

@@ -572,6 +572,8 @@ fn merge_methods_uncertainty_mask_reexpose_and_check_stack() {
     let o = hdrkit(
         &[
             "merge",
+            "--method",
+            "debevec",
             "--exposures",
             l,
             "-o",

@@ -22,7 +22,7 @@ use std::path::PathBuf;
 #[derive(ClapArgs, Debug)]
 pub struct Args {
     /// Merge method under test.
-    #[arg(long, value_enum, default_value_t = MergeMethod::Debevec)]
+    #[arg(long, value_enum, default_value_t = MergeMethod::NoiseOptimal)]
     pub merge: MergeMethod,
     /// Use this response instead of calibrating on each sub-stack.
     #[arg(long, value_name = "CSV")]

@@ -1,10 +1,10 @@
 //! `hdrkit demo`: the whole pipeline on a real exposure stack embedded in the binary.
 
 use crate::cmd::calibrate::{calibrate, write_plot, CalibArgs};
+use crate::cmd::merge::{merge_with, Method as MergeMethod};
 use crate::common::{progress_bar, say, Ctx};
 use anyhow::{Context, Result};
 use clap::Args as ClapArgs;
-use hdrkit_merge::{merge_debevec, MergeParams};
 use hdrkit_tonemap::{encode_u8, reinhard_global, Encoding, ReinhardParams};
 use serde_json::json;
 use std::path::PathBuf;
@@ -46,7 +46,7 @@ const SAMPLE: [(&str, &[u8], f64); 6] = [
 
 /// Run the whole pipeline on a real exposure stack embedded in hdrkit.
 ///
-/// Calibrates the response (Debevec-Malik), merges to a radiance map, tone maps it (Reinhard
+/// Calibrates the response (Debevec-Malik), merges to a radiance map (noise-optimal), tone maps it (Reinhard
 /// 2002) and plots the response, on six exposures of Debevec's Memorial Church. Writes the inputs,
 /// response.csv, response.png, memorial.exr, memorial.hdr and memorial.png into --out and prints
 /// where they are.
@@ -79,9 +79,16 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
     hdrkit_io::write_response(&out("response.csv"), &response)?;
     write_plot(&out("response.png"), &response, None)?;
     let bar = progress_bar(ctx, stack.height() as u64, "merging");
-    let (radiance, rep) = merge_debevec(&stack, &response, &MergeParams::default(), &|d, _| {
-        bar.set_position(d)
-    })?;
+    let merged = merge_with(
+        MergeMethod::NoiseOptimal,
+        &stack,
+        &response,
+        None,
+        false,
+        None,
+        &|d, _| bar.set_position(d),
+    )?;
+    let (radiance, rep) = (merged.radiance, merged.report);
     bar.finish_and_clear();
     hdrkit_io::write_radiance(&out("memorial.exr"), &radiance)?;
     hdrkit_io::write_radiance(&out("memorial.hdr"), &radiance)?;

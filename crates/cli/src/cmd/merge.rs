@@ -28,7 +28,7 @@ fn ms(t: Instant) -> f64 {
 #[derive(ClapArgs, Debug)]
 pub struct Args {
     /// Merge method.
-    #[arg(long, value_enum, default_value_t = Method::Debevec)]
+    #[arg(long, value_enum, default_value_t = Method::NoiseOptimal)]
     pub method: Method,
     /// Inverse response CSV (hdrkit's `code,r,g,b` or OpenCV's headerless B,G,R table).
     #[arg(long, value_name = "CSV")]
@@ -74,7 +74,8 @@ pub enum Method {
     /// Robertson et al. 2003: Σ w·t·f⁻¹(z) / Σ w·t² (Robertson weight by default).
     Robertson,
     /// Inverse-variance weights from a noise model fitted to the stack (Granados et al. 2010);
-    /// lowest noise, with a per-value uncertainty.
+    /// lowest noise, with a per-value uncertainty (the default: most accurate on every reference
+    /// in docs/RESULTS.md).
     NoiseOptimal,
 }
 

@@ -2,6 +2,7 @@
 
 pub mod calibrate;
 pub mod check_stack;
+pub mod convert;
 pub mod demo;
 pub mod info;
 pub mod merge;
