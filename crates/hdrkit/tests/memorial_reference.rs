@@ -36,3 +36,34 @@ fn our_pipeline_is_no_worse_than_opencv_on_memorial() {
         "hdrkit {ours} vs OpenCV {OPENCV_FIGURE}"
     );
 }
+
+/// The linear-domain merges on the same calibration: far below OpenCV's figure.
+#[test]
+fn linear_merges_beat_opencv_by_far_on_memorial() {
+    let Some(dir) = testdata::dir("debevec_memorial") else {
+        return;
+    };
+    let list = hdrkit::io::read_exposure_list(&dir.join("exposures.txt")).unwrap();
+    let stack = hdrkit::io::load_stack(&list).unwrap();
+    let reference =
+        common::rgbe_centred(&hdrkit::io::read_radiance(&dir.join("memorial.hdr")).unwrap());
+    let (response, _) = calibrate_debevec(&stack, &DebevecParams::default()).unwrap();
+    let none = &hdrkit::core::no_progress;
+    let robertson =
+        hdrkit::merge::robertson::merge_robertson(&stack, &response, &Default::default(), none)
+            .unwrap()
+            .0;
+    let noise =
+        hdrkit::merge::merge_noise_optimal(&stack, &response, &Default::default(), None, none)
+            .unwrap()
+            .radiance;
+    let (r, n) = (
+        common::memorial_figure(&robertson, &reference, &stack),
+        common::memorial_figure(&noise, &reference, &stack),
+    );
+    eprintln!("memorial median |log2|: Robertson merge {r:.4}, noise-optimal {n:.4}, OpenCV {OPENCV_FIGURE}");
+    assert!(
+        r < 0.5 * OPENCV_FIGURE && n < 0.5 * OPENCV_FIGURE,
+        "{r} {n}"
+    );
+}
