@@ -75,8 +75,10 @@ pub enum Sampling {
     /// Grossberg & Nayar's histogram sampling (REFERENCE §1.4): per exposure and channel, for
     /// `quantiles` levels `u = k/(quantiles − 1)`, the **integer** code whose normalised
     /// cumulative histogram is closest to `u` (ties to the lower code); the k-th code of every
-    /// exposure is one sample. Black (0) and clipped (max) codes are no observation. The `n` of
-    /// [`select_samples`] is ignored.
+    /// exposure is one sample. Black (0) and clipped (max) codes are no observation, and neither
+    /// is a level whose quantile lies in the black or clipped bin: with 30 % of the pixels
+    /// clipped, the closest code to u = 0.8 would otherwise be the highest unclipped code, the
+    /// wrong radiance. The `n` of [`select_samples`] is ignored.
     Histogram {
         /// Number of quantile levels, at least 2. Default [`DEFAULT_HISTOGRAM_QUANTILES`].
         quantiles: usize,
@@ -483,12 +485,19 @@ fn quantile_samples(
                 })
                 .collect();
             for (k, &u) in levels.iter().enumerate() {
+                // The bin holding the quantile: in the black or clipped bin, the level has no
+                // code (those bins pool a range of radiances).
+                let Some((bin, frac)) = percentile_code(h, &cum, u) else {
+                    continue;
+                };
                 let code = if interpolate {
-                    percentile_code(h, &cum, u)
+                    Some((bin, frac))
                 } else {
                     closest_cdf_code(&cum, u)
                 };
-                codes[c][k][j] = code.filter(|&(z, _)| z != 0 && z != top).map(|(_, v)| v);
+                codes[c][k][j] = code
+                    .filter(|&(z, _)| bin != 0 && bin != top && z != 0 && z != top)
+                    .map(|(_, v)| v);
             }
         }
     }
