@@ -11,7 +11,7 @@
 //! many samples, instead of OpenCV's dense `(N·P + levels) × (levels + N)` float32 SVD.
 
 use crate::error::{CalibrateError, Result};
-use crate::sampling::{observe, select_samples, Sampling};
+use crate::sampling::{observe, select_samples_with, Exclusion, Sampling};
 use hdrkit_core::{ExposureStack, Response, Weight};
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
@@ -35,6 +35,8 @@ pub struct DebevecParams {
     /// Weight of the data and smoothness terms. Default the paper's hat; OpenCV uses its
     /// never-zero triangle.
     pub weight: Weight,
+    /// Pixels no sample may use (border fill, black/clipped pixels). Default: none.
+    pub exclusion: Exclusion,
     /// Code resolution of the solve, in bits (1..=12). Codes of deeper stacks map linearly onto
     /// this many levels (fractional levels interpolate g) and the curve is interpolated back to
     /// their depth: the dense solve grows with levels², and `N(P−1) > levels` samples are needed.
@@ -49,6 +51,7 @@ impl Default for DebevecParams {
             lambda: 100.0,
             sampling: Sampling::default(),
             weight: Weight::Hat,
+            exclusion: Exclusion::NONE,
             solve_bits: 8,
         }
     }
@@ -92,7 +95,7 @@ pub fn calibrate_debevec(
     let bits = stack.bits();
     let solve_bits = bits.min(p.solve_bits);
     let levels = 1usize << solve_bits;
-    let samples = select_samples(p.sampling, p.samples, stack)?;
+    let samples = select_samples_with(p.sampling, p.samples, stack, &p.exclusion)?;
     let log_t: Vec<f64> = stack.times().iter().map(|t| t.ln()).collect();
     // Codes of deeper stacks map onto the solve levels linearly (fractional levels interpolate g).
     let to_level = (levels - 1) as f64 / ((1u32 << bits) - 1) as f64;

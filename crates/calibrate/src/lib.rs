@@ -1,5 +1,6 @@
 //! Camera response recovery: which pixels to use ([`sampling`]) and how to solve for the inverse
-//! response f⁻¹ ([`debevec`]).
+//! response f⁻¹: Debevec & Malik ([`debevec`]), Robertson et al. ([`robertson`]), Mitsunaga &
+//! Nayar ([`mitsunaga`]).
 //!
 //! Pipeline position: I/O → **calibrate** → merge → tone map → evaluate. The output is a
 //! [`hdrkit_core::Response`] that the merge stage turns into lookup tables.
@@ -13,4 +14,5 @@ pub mod sampling;
 
 pub use debevec::{calibrate_debevec, DebevecParams, DebevecReport};
 pub use error::{CalibrateError, Result};
-pub use sampling::{observe, select_samples, Samples, Sampling};
+pub use mitsunaga::{calibrate_mitsunaga, MitsunagaParams, MitsunagaReport};
+pub use sampling::{observe, select_samples, select_samples_with, Exclusion, Samples, Sampling};
