@@ -72,6 +72,23 @@ pub enum Normalisation {
     ScaleFree,
 }
 
+/// How the pairs are weighted in the least squares.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Weighting {
+    /// Every pair counts alike: the paper's ε, absolute errors in units of the largest exposure.
+    /// The bright pairs dominate, so relative accuracy is lowest in the shadows.
+    #[default]
+    Uniform,
+    /// Each pair's residual is divided by its signal `f(M_q) + R_q f(M_{q+1})` (from the previous
+    /// solve; an unweighted solve and three re-weighted ones), so ε measures relative
+    /// inconsistency and dark codes count as much as bright ones. Measured: worse on the
+    /// virtual camera, where shot noise makes dark pairs the least certain (Window scene, 8-bit,
+    /// percentile samples: gamma 2.2 off by 29 % over codes 10–90 % against 0.3 % uniform), better
+    /// on Debevec's Memorial film scans (median |log2| error of the merged map against Debevec's
+    /// own, as `tests/memorial_reference.rs` computes it: 0.190 against 0.218 uniform).
+    Relative,
+}
+
 /// Parameters of [`calibrate_mitsunaga`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct MitsunagaParams {
@@ -109,6 +126,8 @@ pub struct MitsunagaParams {
     pub code_range: [f64; 2],
     /// How the polynomial's scale is fixed in the solve. Default [`Normalisation::ScaleFree`].
     pub normalisation: Normalisation,
+    /// How pairs are weighted. Default [`Weighting::Uniform`] (the paper's).
+    pub weighting: Weighting,
     /// Refine the exposure ratios (for approximate times). Default false.
     pub refine_ratios: bool,
     /// Most coefficient solves per order when refining. Default 200.
@@ -129,6 +148,7 @@ impl Default for MitsunagaParams {
             exclusion: Exclusion::CLIPPED,
             code_range: [0.01, 0.99],
             normalisation: Normalisation::ScaleFree,
+            weighting: Weighting::Uniform,
             refine_ratios: false,
             max_iterations: 200,
             threshold: 1e-5,
@@ -194,12 +214,14 @@ pub struct MitsunagaReport {
     pub pairs: Vec<usize>,
 }
 
-/// One usable pair: consecutive-exposure index `q`, codes `d = M_q`, `e = M_{q+1}`.
+/// One usable pair: consecutive-exposure index `q`, codes `d = M_q`, `e = M_{q+1}`, and its
+/// weight in the least squares (1, or the relative weighting's).
 #[derive(Clone, Copy, Debug)]
 struct Pair {
     q: usize,
     d: f64,
     e: f64,
+    w: f64,
 }
 
 /// Recovers the inverse response of every channel of `stack` as a polynomial (Mitsunaga & Nayar).
@@ -237,7 +259,7 @@ pub fn calibrate_mitsunaga(
                     let (d, e) = (a / top, b / top);
                     let ok = |m: f64| m > 0.0 && m < 1.0 && m >= lo && m <= hi;
                     if ok(d) && ok(e) {
-                        out.push(Pair { q, d, e });
+                        out.push(Pair { q, d, e, w: 1.0 });
                     }
                 }
             }
@@ -398,13 +420,24 @@ fn fit_order(
     log_t: &[f64],
     p: &MitsunagaParams,
 ) -> Result<(OrderFit, Vec<Vec<f64>>)> {
+    let mut pairs = pairs.to_vec();
     let mut ratios = nominal.to_vec();
-    let mut coef = solve_all(pairs, n, &ratios, p.normalisation)?;
+    let mut coef = solve_all(&pairs, n, &ratios, p.normalisation)?;
     let mut iterations = 1;
+    if p.weighting == Weighting::Relative {
+        for _ in 0..RELATIVE_PASSES {
+            reweight(&mut pairs, &coef, &ratios);
+            coef = solve_all(&pairs, n, &ratios, p.normalisation)?;
+            iterations += 1;
+        }
+    }
     let mut converged = !p.refine_ratios;
     while p.refine_ratios && iterations < p.max_iterations {
-        ratios = refine(pairs, &coef, &ratios, log_t)?;
-        let next = solve_all(pairs, n, &ratios, p.normalisation)?;
+        ratios = refine(&pairs, &coef, &ratios, log_t)?;
+        if p.weighting == Weighting::Relative {
+            reweight(&mut pairs, &coef, &ratios);
+        }
+        let next = solve_all(&pairs, n, &ratios, p.normalisation)?;
         iterations += 1;
         let change = coef
             .iter()
@@ -417,19 +450,20 @@ fn fit_order(
             break;
         }
     }
-    let (mut err, mut tot, mut nu, mut count) = (0.0, 0.0, 0.0, 0usize);
+    let (mut err, mut tot, mut werr, mut nu, mut count) = (0.0, 0.0, 0.0, 0.0, 0usize);
     for (pc, a) in pairs.iter().zip(&coef) {
-        let (e, t, v) = errors(pc, a, &ratios);
-        err += e;
-        tot += t;
-        nu += v;
+        let e = errors(pc, a, &ratios);
+        err += e.error;
+        tot += e.total;
+        werr += e.weighted_error;
+        nu += e.weighted_signal;
         count += pc.len();
     }
     let fit = OrderFit {
         order: n,
         error: err,
         rms: (err / count as f64).sqrt(),
-        relative_error: err / nu,
+        relative_error: werr / nu,
         r2: if tot > 0.0 { 1.0 - err / tot } else { 0.0 },
         iterations,
         converged,
@@ -490,10 +524,11 @@ fn factors(pairs: &[Pair], k: usize, ratios: &[f64]) -> Factors {
                 legendre(x.d, &mut pd);
                 legendre(x.e, &mut pe);
                 let r = ratios[x.q];
+                let hw = half * x.w;
                 for i in 0..k {
-                    u[(row, i)] = pd[i] - r * pe[i];
-                    d[(2 * row, i)] = half * pd[i];
-                    d[(2 * row + 1, i)] = half * r * pe[i];
+                    u[(row, i)] = x.w * (pd[i] - r * pe[i]);
+                    d[(2 * row, i)] = hw * pd[i];
+                    d[(2 * row + 1, i)] = hw * r * pe[i];
                     m[i] += pd[i];
                 }
             }
@@ -600,8 +635,9 @@ fn refine(
     for (pc, a) in pairs.iter().zip(coef) {
         for x in pc {
             let (fd, fe) = (eval_legendre(a, x.d), eval_legendre(a, x.e));
-            num[x.q] += fd * fe;
-            den[x.q] += fe * fe;
+            let w2 = x.w * x.w;
+            num[x.q] += w2 * fd * fe;
+            den[x.q] += w2 * fe * fe;
         }
     }
     let raw: Vec<f64> = (0..q)
@@ -649,20 +685,52 @@ fn gauge_log_times(ratios: &[f64], log_t: &[f64]) -> Vec<f64> {
     tau.iter().map(|t| t + b).collect()
 }
 
-/// (ε, Σ (f(d) − mean)², ν) of one channel.
-fn errors(pairs: &[Pair], a: &[f64], ratios: &[f64]) -> (f64, f64, f64) {
-    let (mut err, mut sum, mut sum2, mut nu) = (0.0, 0.0, 0.0, 0.0);
+/// Error sums of one channel.
+struct Errors {
+    /// ε (unweighted).
+    error: f64,
+    /// Σ (f(d) − mean)².
+    total: f64,
+    /// ε with the pair weights.
+    weighted_error: f64,
+    /// ν with the pair weights.
+    weighted_signal: f64,
+}
+
+fn errors(pairs: &[Pair], a: &[f64], ratios: &[f64]) -> Errors {
+    let (mut err, mut sum, mut sum2, mut werr, mut nu) = (0.0, 0.0, 0.0, 0.0, 0.0);
     for x in pairs {
         let fd = eval_legendre(a, x.d);
         let pe = ratios[x.q] * eval_legendre(a, x.e);
         let r = fd - pe;
+        let w2 = x.w * x.w;
         err += r * r;
+        werr += w2 * r * r;
         sum += fd;
         sum2 += fd * fd;
-        nu += 0.5 * (fd * fd + pe * pe);
+        nu += 0.5 * w2 * (fd * fd + pe * pe);
     }
     let n = pairs.len() as f64;
-    (err, (sum2 - sum * sum / n).max(0.0), nu)
+    Errors {
+        error: err,
+        total: (sum2 - sum * sum / n).max(0.0),
+        weighted_error: werr,
+        weighted_signal: nu,
+    }
+}
+
+/// Passes of re-weighting after the unweighted solve, with [`Weighting::Relative`].
+const RELATIVE_PASSES: usize = 3;
+
+/// Relative weights from the current curves: `w = 1 / (f(M_q) + R_q f(M_{q+1}))`, the pair's
+/// signal floored at 1e-4 (f(1) = 1 scale) where a polynomial dips near black.
+fn reweight(pairs: &mut [Vec<Pair>], coef: &[Vec<f64>], ratios: &[f64]) {
+    for (pc, a) in pairs.iter_mut().zip(coef) {
+        for x in pc.iter_mut() {
+            let s = eval_legendre(a, x.d) + ratios[x.q] * eval_legendre(a, x.e);
+            x.w = 1.0 / s.max(1e-4);
+        }
+    }
 }
 
 /// Largest difference of two Legendre series over 1025 evenly spaced codes.

@@ -143,3 +143,42 @@ pub fn memorial_figure(map: &Radiance, reference: &Radiance, stack: &ExposureSta
     }
     median(all)
 }
+
+/// The stack with frame `index` moved by `(dx, dy)` pixels (content shifted right/down for
+/// positive values), the uncovered border repeating the nearest edge pixel: a small camera shake
+/// between exposures.
+pub fn shift_frame(stack: &ExposureStack, index: usize, dx: isize, dy: isize) -> ExposureStack {
+    let frames = stack
+        .frames()
+        .iter()
+        .enumerate()
+        .map(|(j, f)| {
+            if j != index {
+                return f.clone();
+            }
+            let im = &f.image;
+            let (w, h, ch) = (im.width() as isize, im.height() as isize, im.channels());
+            let data: Vec<u16> = (0..h)
+                .flat_map(|y| (0..w).map(move |x| (x, y)))
+                .flat_map(|(x, y)| {
+                    let sx = (x - dx).clamp(0, w - 1);
+                    let sy = (y - dy).clamp(0, h - 1);
+                    let p = (sy * w + sx) as usize;
+                    (0..ch).map(move |c| im.code(p, c))
+                })
+                .collect();
+            let codes = if im.bits() <= 8 {
+                hdrkit::core::CodeData::U8(data.into_iter().map(|v| v as u8).collect())
+            } else {
+                hdrkit::core::CodeData::U16(data)
+            };
+            Frame {
+                image: hdrkit::core::CodeImage::new(im.width(), im.height(), ch, im.bits(), codes)
+                    .unwrap(),
+                time: f.time,
+                name: f.name.clone(),
+            }
+        })
+        .collect();
+    ExposureStack::new(frames).unwrap()
+}
