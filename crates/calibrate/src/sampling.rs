@@ -736,6 +736,31 @@ mod tests {
         assert!(select_samples(Sampling::Histogram { quantiles: 1 }, 1, &stack).is_err());
     }
 
+    #[test]
+    fn quantiles_inside_the_clipped_bin_have_no_code() {
+        // Frame 1: 30 % of the pixels clipped, the rest spread over 100..=169.
+        let a: Vec<u8> = (0..100).map(|i| 30 + i as u8).collect();
+        let b: Vec<u8> = (0..100)
+            .map(|i| if i < 70 { 100 + i as u8 } else { 255 })
+            .collect();
+        let stack = stack_of(10, 10, 1, vec![a, b]);
+        for method in [
+            Sampling::Histogram { quantiles: 11 },
+            Sampling::percentiles(11),
+        ] {
+            let s = select_samples(method, 0, &stack).unwrap();
+            let o = observe(&stack, &s, 0);
+            // u = 0.6 lies at code ≈ 160; u = 0.8 and 0.9 lie in the clipped bin: no code (the
+            // closest CDF alone would give 169, the highest unclipped code).
+            assert!(
+                o[6][1].is_some_and(|v| (159.0..=161.0).contains(&v)),
+                "{o:?}"
+            );
+            assert_eq!((o[8][1], o[9][1], o[10][1]), (None, None, None), "{o:?}");
+            assert!(o[8][0].is_some(), "{o:?}");
+        }
+    }
+
     /// A 3-channel ramp stack where frame 0 has pure-blue fill in its first `fill` columns.
     fn filled_stack(w: usize, h: usize, fill: usize, garbage: bool) -> ExposureStack {
         let frames = (0..3)
