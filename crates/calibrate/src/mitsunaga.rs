@@ -65,8 +65,8 @@ pub enum Normalisation {
     TopCode,
     /// Scale-free (default): minimise the relative error `ε / ν`, with
     /// `ν = Σ [f(M_q)² + (R_q f(M_{q+1}))²] / 2` over the same pairs — the smallest generalised
-    /// eigenvalue of the `(N+1)×(N+1)` pair `(S, Q)` of those two quadratic forms — then scale to
-    /// f(1) = 1. No coefficient is tied to an unobserved code, so only a better fit lowers the
+    /// eigenvalue of the `(N+1)×(N+1)` pair of those two quadratic forms, computed as the
+    /// smallest singular value of `R_ε R_ν⁻¹` from their QR triangles — then scale to f(1) = 1. No coefficient is tied to an unobserved code, so only a better fit lowers the
     /// criterion.
     #[default]
     ScaleFree,
@@ -106,11 +106,13 @@ pub struct MitsunagaParams {
     pub order_tolerance: f64,
     /// Where the samples come from. Default: percentiles in 1 % steps
     /// (`Sampling::percentiles(101)`), 101 registration-free correspondences with fractional
-    /// codes; on the virtual camera they recovered every curve tried (sRGB, gamma 2.2, filmic,
-    /// polynomials) better than 20 000 random pixels, 3×3 patches or 256 histogram quantiles,
-    /// in a twentieth of the time. Random single pixels (`Sampling::Random`) are the paper's
-    /// choice and also select polynomial orders correctly; patches are biased here (through a
-    /// curved response the mean code of a textured patch is not the code of its mean exposure).
+    /// codes. Measured on the virtual camera (Window scene, 12 noisy exposures; sRGB, gamma 2.2,
+    /// filmic and two polynomials at 8, 12 and 16 bits), worst error over codes 10–90 % after one
+    /// scale: 1.3 % (5 % steps: 1.2 %), 256 histogram quantiles 3.2 %, 20 000 random pixels
+    /// 2.4 %, 20 000 3×3 patches 5.5 %; 0.04 s per calibration against 0.7 s for the pixel
+    /// methods. Random single pixels (`Sampling::Random`) are the paper's choice and also select
+    /// polynomial orders correctly; patches are biased here (through a curved response the mean
+    /// code of a textured patch is not the code of its mean exposure).
     pub sampling: Sampling,
     /// Number of pixel samples (ignored by quantile methods). Default 20 000: the solve is
     /// linear in the pair count and has at most 21 unknowns, so many samples cost little and
@@ -169,7 +171,8 @@ pub struct OrderFit {
     /// to the signal, independent of the curve's scale. Order selection compares this.
     pub relative_error: f64,
     /// Coefficient of determination of the prediction `R_q f(M_{q+1})` of the observed
-    /// `f(M_q)` over all pairs: `1 − ε / Σ_c Σ_p (f_c(M_q) − mean_c)²`, the mean per channel.
+    /// `f(M_q)` over all pairs: `1 − ε / Σ_c Σ_p (f_c(M_{p,q}) − m_c)²`, `m_c` the mean of
+    /// `f_c(M_{p,q})` over the pairs of channel c (the seed reports R² = 0.962 for its camera).
     pub r2: f64,
     /// Coefficient solves (1 without ratio refinement).
     pub iterations: usize,
