@@ -1,1 +1,21 @@
-//! Alignment and deghosting of exposure stacks (work in progress).
+//! Alignment and deghosting of exposure stacks.
+//!
+//! - [`estimate_shifts`] / [`apply_shifts`] / [`align`]: Ward's median threshold bitmap (MTB)
+//!   registration (translation only, REFERENCE §3.1), with bit-packed bitmaps (64 pixels per
+//!   word) searched coarse to fine.
+//! - `ghost_masks` (next): per-frame masks that leave moving objects out of a merge (REFERENCE §3.2).
+#![deny(missing_docs)]
+#![forbid(unsafe_code)]
+
+mod bitmap;
+mod error;
+mod mtb;
+mod shift;
+
+pub use bitmap::Pyramid;
+pub use error::{AlignError, Result};
+pub use mtb::{
+    align, calculate_shift, estimate_shifts, mtb_reference, Aligned, MtbParams, Threshold,
+    MAX_BITS_LIMIT,
+};
+pub use shift::{apply_shifts, common_region};
