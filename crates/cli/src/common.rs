@@ -43,6 +43,16 @@ pub struct StackArgs {
     /// raw codes stored in 16-bit PNG/TIFF files (as `hdrkit simulate --bits 12` writes them).
     #[arg(long, value_name = "B", value_parser = clap::value_parser!(u8).range(1..=16))]
     pub bits: Option<u8>,
+    /// Align the frames first (hand-held brackets): mtb = Ward's median threshold bitmaps,
+    /// translation only, up to 2^align-bits − 1 pixels; the frames are cropped to their common area.
+    #[arg(long, value_parser = ["mtb"])]
+    pub align: Option<String>,
+    /// Largest MTB shift as bits (6: up to 63 px).
+    #[arg(long, default_value_t = 6, value_name = "BITS")]
+    pub align_bits: u32,
+    /// Keep the full frame size when aligning (pixels shifted in are black, which merges ignore).
+    #[arg(long)]
+    pub no_crop: bool,
     /// The exposure images (PNG, TIFF or JPEG, 8 or 16 bits). Without --times/--exposures, the
     /// exposure time is read from each image's EXIF.
     #[arg(value_name = "IMAGES")]
@@ -71,7 +81,28 @@ impl StackArgs {
         }
         let stack = self.declare_bits(hdrkit_io::load_stack(&list)?)?;
         stack.check_exposure_order()?;
-        Ok(stack)
+        if self.align.is_none() {
+            return Ok(stack);
+        }
+        let params = hdrkit_align::MtbParams {
+            max_bits: self.align_bits,
+            crop: !self.no_crop,
+            ..Default::default()
+        };
+        let aligned = hdrkit_align::align(&stack, &params)?;
+        let shifts: Vec<String> = aligned
+            .shifts
+            .iter()
+            .map(|(x, y)| format!("({x},{y})"))
+            .collect();
+        say(format!(
+            "aligned to {} (MTB): shifts {}; {}x{} kept",
+            stack.frames()[aligned.reference].name,
+            shifts.join(" "),
+            aligned.stack.width(),
+            aligned.stack.height()
+        ));
+        Ok(aligned.stack)
     }
 
     /// Applies --bits, or hints at it when 16-bit files hold few bits.

@@ -639,3 +639,71 @@ fn merge_methods_uncertainty_mask_reexpose_and_check_stack() {
     assert_eq!(j["merge"], "noise-optimal");
     assert!(j["mean_psnr_db"].as_f64().unwrap() > 10.0, "{j}");
 }
+
+#[test]
+fn align_mtb_undoes_known_shifts() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let big = d.join("big");
+    let o = hdrkit(
+        &[
+            "simulate",
+            "--scene",
+            "window",
+            "--width",
+            "240",
+            "--height",
+            "180",
+            "--times",
+            "0.01,0.03,0.09,0.27,0.8",
+            "--seed",
+            "1",
+            "--out",
+            big.to_str().unwrap(),
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    // Crop 200×140 windows at per-frame offsets: a camera moving between exposures.
+    let offsets: [(usize, usize); 5] = [(20, 20), (27, 15), (20, 20), (9, 31), (35, 4)];
+    let list = std::fs::read_to_string(big.join("exposures.txt")).unwrap();
+    let mut shifted = String::new();
+    for (line, &(ox, oy)) in list.lines().filter(|l| !l.starts_with('#')).zip(&offsets) {
+        let (name, time) = line.split_once(' ').unwrap();
+        let img = hdrkit_io::read_codes(&big.join(name)).unwrap();
+        let (w, h, c) = (200, 140, img.channels());
+        let data: Vec<u8> = (0..h)
+            .flat_map(|y| (0..w * c).map(move |k| (y, k)))
+            .map(|(y, k)| img.data().get(((y + oy) * img.width() + ox) * c + k) as u8)
+            .collect();
+        let out = d.join(format!("s_{name}"));
+        hdrkit_io::write_png8(&out, w, h, c, &data).unwrap();
+        shifted.push_str(&format!("s_{name} {time}\n"));
+    }
+    let ex = d.join("shifted.txt");
+    std::fs::write(&ex, shifted).unwrap();
+    let out = d.join("aligned.exr");
+    let o = hdrkit(
+        &[
+            "merge",
+            "--align",
+            "mtb",
+            "--exposures",
+            ex.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    // The reference is the middle exposure (offset (20, 20)); each frame moves back by its offset.
+    let expected: Vec<String> = offsets
+        .iter()
+        .map(|&(x, y)| format!("({},{})", x as i32 - 20, y as i32 - 20))
+        .collect();
+    assert!(
+        stderr(&o).contains(&format!("shifts {}", expected.join(" "))),
+        "{}",
+        stderr(&o)
+    );
+}

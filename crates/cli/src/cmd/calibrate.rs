@@ -3,22 +3,29 @@
 use crate::common::{say, Ctx, StackArgs};
 use anyhow::{Context, Result};
 use clap::{Args as ClapArgs, ValueEnum};
-use hdrkit_calibrate::{calibrate_debevec, DebevecParams, DebevecReport, Sampling};
+use hdrkit_calibrate::robertson::{calibrate_robertson, RobertsonParams};
+use hdrkit_calibrate::{
+    calibrate_debevec, calibrate_mitsunaga, DebevecParams, Exclusion, MitsunagaParams, Sampling,
+};
 use hdrkit_core::{ExposureStack, Response, Weight};
 use serde_json::json;
 use std::path::PathBuf;
 
 /// Recover the camera's inverse response f⁻¹ (code → relative exposure) from an exposure stack.
 ///
-/// Writes CSV with a header `code,r,g,b` (or `code,y`), one row per code value, f⁻¹(128) = 1 at
-/// 8 bits. OpenCV-compatible settings: --sampling grid --samples 70 --lambda 10 --weight triangle.
+/// Writes CSV with a header `code,r,g,b` (or `code,y`), one row per code value, f⁻¹(mid code) = 1
+/// (code 128 at 8 bits). Methods: debevec (Debevec & Malik 1997, least squares with smoothness),
+/// robertson (Robertson et al. 2003, iterative, any bit depth, every pixel), mitsunaga (Mitsunaga
+/// & Nayar 1999, a polynomial whose order is chosen from the data; --json gives coefficients and
+/// the fit of every order). OpenCV-compatible Debevec: --sampling grid --samples 70 --lambda 10
+/// --weight triangle (OpenCV before 2025) or --weight hat (since).
 ///
-/// Example: hdrkit calibrate --exposures stack.txt -o response.csv --plot curve.png
+/// Example: hdrkit calibrate --method robertson --exposures stack.txt -o response.csv --plot curve.png
 #[derive(ClapArgs, Debug)]
 pub struct Args {
-    /// Recovery method.
-    #[arg(long, value_enum, default_value_t = Method::Debevec)]
-    pub method: Method,
+    /// Recovery method (overrides --calibration).
+    #[arg(long, value_enum)]
+    pub method: Option<Method>,
     #[command(flatten)]
     pub calib: CalibArgs,
     #[command(flatten)]
@@ -35,58 +42,123 @@ pub struct Args {
 }
 
 /// Response-recovery methods.
-#[derive(Clone, Copy, Debug, ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, ValueEnum)]
 pub enum Method {
-    /// Debevec & Malik 1997: smoothness-regularised least squares on sample pixels.
+    /// Debevec & Malik 1997: smoothness-regularised least squares on samples.
     Debevec,
+    /// Robertson, Borman & Stevenson 2003: alternating irradiance and response estimates over
+    /// every pixel; any bit depth.
+    Robertson,
+    /// Mitsunaga & Nayar 1999: polynomial inverse response, order selected from the data.
+    Mitsunaga,
 }
 
-/// Options of the Debevec-Malik solve (shared with `merge`, which calibrates when no response is given).
+impl Method {
+    fn name(self) -> &'static str {
+        match self {
+            Method::Debevec => "debevec",
+            Method::Robertson => "robertson",
+            Method::Mitsunaga => "mitsunaga",
+        }
+    }
+}
+
+/// Calibration options (shared with `merge` and `check-stack`, which calibrate when no response is given).
 #[derive(ClapArgs, Clone, Debug)]
 pub struct CalibArgs {
-    /// Number of samples (patches or single pixels).
-    #[arg(long, default_value_t = 200)]
-    pub samples: usize,
-    /// Smoothness weight λ (goes with the sample count; OpenCV uses 10 with its 70 samples).
-    #[arg(long, default_value_t = 100.0)]
-    pub lambda: f64,
+    /// Calibration method when a command calibrates on its own (calibrate: --method).
+    #[arg(long, value_enum, default_value_t = Method::Debevec)]
+    pub calibration: Method,
+    /// Number of samples (patches or single pixels; Debevec and Mitsunaga).
+    #[arg(long)]
+    pub samples: Option<usize>,
+    /// Debevec smoothness weight λ. It goes with the sample count: default 100 for 200 pixel or
+    /// patch samples, 10 for the few quantile samples of percentile/histogram sampling (OpenCV
+    /// uses 10 with its 70 samples).
+    #[arg(long)]
+    pub lambda: Option<f64>,
     /// Samples: patches (mean codes of (2r+1)² patches at random positions: averages out sensor
-    /// noise), random (single pixels) or grid (single pixels on OpenCV's grid).
-    #[arg(long, default_value = "patches", value_parser = ["patches", "random", "grid"])]
-    pub sampling: String,
+    /// noise; Debevec's default), random (single pixels), grid (single pixels on OpenCV's grid),
+    /// percentile (the codes at percentiles of each exposure's histogram: registration-free;
+    /// Mitsunaga's default) or histogram (Grossberg-Nayar quantiles).
+    #[arg(long, value_parser = ["patches", "random", "grid", "percentile", "histogram"])]
+    pub sampling: Option<String>,
     /// Patch half-width r for --sampling patches.
     #[arg(long, default_value_t = 1, value_name = "R")]
     pub patch_radius: usize,
+    /// Step between percentiles for --sampling percentile, in percent (the stereo seed uses 5).
+    #[arg(long, default_value_t = 1.0, value_name = "PERCENT")]
+    pub percentile_step: f64,
+    /// Quantile levels for --sampling histogram.
+    #[arg(long, default_value_t = 256, value_name = "N")]
+    pub quantiles: usize,
+    /// Never sample pixels of this colour in any frame (codes R,G,B), e.g. the pure-blue border
+    /// fill of registered stacks: --exclude-fill 0,0,255.
+    #[arg(long, value_name = "R,G,B", value_parser = parse_rgb)]
+    pub exclude_fill: Option<[u16; 3]>,
     /// Seed of random and patch sampling.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Code weight: hat (Debevec & Malik, 0 at both ends), triangle (OpenCV's, never 0),
-    /// robertson (Robertson's Gaussian, 0 at both ends) or gaussian[:SIGMA] (normalised codes, σ 0.2).
-    /// Default: hat (robertson for the Robertson merge).
+    /// robertson (Robertson's Gaussian, 0 at both ends) or gaussian[:SIGMA] (normalised codes,
+    /// σ 0.2). Default: hat for Debevec, robertson for Robertson.
     #[arg(long, value_parser = parse_weight)]
     pub weight: Option<String>,
+    /// Mitsunaga: highest polynomial order tried.
+    #[arg(long, default_value_t = 10)]
+    pub max_order: usize,
+    /// Mitsunaga: use this order instead of selecting one.
+    #[arg(long)]
+    pub order: Option<usize>,
+    /// Mitsunaga: refine the exposure ratios (for approximate times).
+    #[arg(long)]
+    pub refine_ratios: bool,
+    /// Robertson: iteration limit.
+    #[arg(long, default_value_t = 30)]
+    pub max_iter: usize,
+    /// Robertson: OpenCV's settings (every pixel, its L1-sum stopping rule with threshold 0.01,
+    /// no acceleration) instead of hdrkit's.
+    #[arg(long)]
+    pub opencv_robertson: bool,
 }
 
-impl CalibArgs {
-    /// The library parameters these options describe.
-    pub fn params(&self) -> Result<DebevecParams> {
-        let sampling = match self.sampling.as_str() {
-            "grid" => Sampling::Grid,
-            "random" => Sampling::Random { seed: self.seed },
-            _ => Sampling::Patches {
-                seed: self.seed,
-                radius: self.patch_radius,
-            },
-        };
-        let weight = self.weight_or(Weight::Hat)?;
-        Ok(DebevecParams {
-            samples: self.samples,
-            lambda: self.lambda,
-            sampling,
-            weight,
-            ..Default::default()
-        })
+impl Default for CalibArgs {
+    /// The command-line defaults.
+    fn default() -> Self {
+        CalibArgs {
+            calibration: Method::Debevec,
+            samples: None,
+            lambda: None,
+            sampling: None,
+            patch_radius: 1,
+            percentile_step: 1.0,
+            quantiles: 256,
+            exclude_fill: None,
+            seed: 0,
+            weight: None,
+            max_order: 10,
+            order: None,
+            refine_ratios: false,
+            max_iter: 30,
+            opencv_robertson: false,
+        }
     }
+}
+
+fn parse_rgb(s: &str) -> std::result::Result<[u16; 3], String> {
+    let v: Vec<u16> = s
+        .split(',')
+        .map(|x| x.trim().parse::<u16>())
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|e| format!("'{s}': {e}"))?;
+    <[u16; 3]>::try_from(v).map_err(|_| format!("'{s}': expected three codes R,G,B"))
+}
+
+/// Checks a --weight value.
+fn parse_weight(s: &str) -> std::result::Result<String, String> {
+    Weight::parse(s).map(|_| s.to_string()).ok_or_else(|| {
+        format!("unknown weight '{s}' (hat, triangle, robertson, gaussian or gaussian:SIGMA)")
+    })
 }
 
 impl CalibArgs {
@@ -97,41 +169,180 @@ impl CalibArgs {
             Some(w) => Weight::parse(w).ok_or_else(|| anyhow::anyhow!("unknown weight '{w}'")),
         }
     }
+
+    /// The sampling these options describe, or `default` when none was asked for.
+    fn sampling_or(&self, default: Sampling) -> Sampling {
+        match self.sampling.as_deref() {
+            Some("grid") => Sampling::Grid,
+            Some("random") => Sampling::Random { seed: self.seed },
+            Some("patches") => Sampling::Patches {
+                seed: self.seed,
+                radius: self.patch_radius,
+            },
+            Some("percentile") => Sampling::Percentile {
+                step: self.percentile_step,
+            },
+            Some("histogram") => Sampling::Histogram {
+                quantiles: self.quantiles,
+            },
+            _ => default,
+        }
+    }
+
+    fn exclusion(&self, default: Exclusion) -> Exclusion {
+        Exclusion {
+            fill: self.exclude_fill,
+            ..default
+        }
+    }
+
+    /// Debevec parameters.
+    pub fn debevec(&self) -> Result<DebevecParams> {
+        let d = DebevecParams::default();
+        let sampling = self.sampling_or(Sampling::Patches {
+            seed: self.seed,
+            radius: self.patch_radius,
+        });
+        Ok(DebevecParams {
+            samples: self.samples.unwrap_or(d.samples),
+            lambda: self.lambda.unwrap_or(if sampling.is_quantile() {
+                10.0
+            } else {
+                d.lambda
+            }),
+            sampling,
+            weight: self.weight_or(Weight::Hat)?,
+            exclusion: self.exclusion(d.exclusion),
+            ..d
+        })
+    }
+
+    /// Mitsunaga-Nayar parameters.
+    pub fn mitsunaga(&self) -> MitsunagaParams {
+        let d = MitsunagaParams::default();
+        MitsunagaParams {
+            max_order: self.max_order,
+            order: self.order,
+            sampling: self.sampling_or(d.sampling),
+            samples: self.samples.unwrap_or(d.samples),
+            exclusion: self.exclusion(d.exclusion),
+            refine_ratios: self.refine_ratios,
+            ..d
+        }
+    }
+
+    /// Robertson parameters.
+    pub fn robertson(&self) -> Result<RobertsonParams> {
+        let base = if self.opencv_robertson {
+            RobertsonParams::opencv()
+        } else {
+            RobertsonParams::default()
+        };
+        Ok(RobertsonParams {
+            max_iter: self.max_iter,
+            weight: self.weight_or(Weight::Robertson)?,
+            ..base
+        })
+    }
 }
 
-/// Checks a --weight value.
-fn parse_weight(s: &str) -> std::result::Result<String, String> {
-    Weight::parse(s).map(|_| s.to_string()).ok_or_else(|| {
-        format!("unknown weight '{s}' (hat, triangle, robertson, gaussian or gaussian:SIGMA)")
-    })
-}
-
-/// Runs the calibration and reports it; shared with `merge` and `demo`.
-pub fn calibrate(stack: &ExposureStack, args: &CalibArgs) -> Result<(Response, DebevecReport)> {
-    let p = args.params()?;
+/// Runs a calibration method and reports it (a line on stderr, a JSON report); shared with
+/// `merge`, `check-stack` and `demo`.
+pub fn calibrate(
+    stack: &ExposureStack,
+    args: &CalibArgs,
+    method: Method,
+) -> Result<(Response, serde_json::Value)> {
     let names: Vec<&str> = stack.frames().iter().map(|f| f.name.as_str()).collect();
-    let (r, rep) = calibrate_debevec(stack, &p)
-        .with_context(|| format!("calibrating {}", names.join(", ")))?;
+    let context = || format!("calibrating {}", names.join(", "));
+    let (response, report, summary) = match method {
+        Method::Debevec => {
+            let p = args.debevec()?;
+            let (r, rep) = calibrate_debevec(stack, &p).with_context(context)?;
+            let summary = format!(
+                "Debevec-Malik: {} {} samples, λ {}, {} weight; rms log residual {}",
+                rep.samples,
+                p.sampling.name(),
+                p.lambda,
+                p.weight.name(),
+                rep.rms_log_residual
+                    .iter()
+                    .map(|v| format!("{v:.4}"))
+                    .collect::<Vec<_>>()
+                    .join("/")
+            );
+            let report = json!({
+                "samples": rep.samples,
+                "sampling": p.sampling.name(),
+                "lambda": p.lambda,
+                "weight": p.weight.name(),
+                "solve_levels": rep.solve_levels,
+                "usable_observations": rep.usable_observations,
+                "rms_log_residual": rep.rms_log_residual,
+            });
+            (r, report, summary)
+        }
+        Method::Robertson => {
+            let p = args.robertson()?;
+            let (r, rep) =
+                calibrate_robertson(stack, &p, &hdrkit_core::no_progress).with_context(context)?;
+            let summary = format!(
+                "Robertson: {} iterations ({}), {} pixels, final change {:.2e}",
+                rep.iterations,
+                if rep.converged {
+                    "converged"
+                } else {
+                    "iteration limit"
+                },
+                rep.pixels_used,
+                rep.changes.last().copied().unwrap_or(0.0)
+            );
+            let report = json!({
+                "iterations": rep.iterations,
+                "converged": rep.converged,
+                "changes": rep.changes,
+                "levels": rep.levels,
+                "observed_levels": rep.observed_levels,
+                "pixels_used": rep.pixels_used,
+                "weight": p.weight.name(),
+            });
+            (r, report, summary)
+        }
+        Method::Mitsunaga => {
+            let p = args.mitsunaga();
+            let (r, rep) = calibrate_mitsunaga(stack, &p).with_context(context)?;
+            let summary = format!(
+                "Mitsunaga-Nayar: order {} chosen of 1..{} from {} {} samples{}",
+                rep.order,
+                p.max_order,
+                rep.samples,
+                p.sampling.name(),
+                if p.refine_ratios {
+                    format!(", ratios refined in {} iterations", rep.iterations)
+                } else {
+                    String::new()
+                }
+            );
+            let report = json!({
+                "order": rep.order,
+                "coefficients": rep.coefficients,
+                "orders": rep.orders.iter().map(|o| json!({
+                    "order": o.order, "error": o.error, "rms": o.rms, "relative_error": o.relative_error,
+                    "iterations": o.iterations, "converged": o.converged,
+                })).collect::<Vec<_>>(),
+                "nominal_ratios": rep.nominal_ratios,
+                "ratios": rep.ratios,
+                "samples": rep.samples,
+                "sampling": p.sampling.name(),
+            });
+            (r, report, summary)
+        }
+    };
     say(format!(
-        "calibrated {} exposures with Debevec-Malik: {} {} samples, λ {}, {} weight; rms log residual {}",
-        stack.len(),
-        rep.samples,
-        p.sampling.name(),
-        p.lambda,
-        p.weight.name(),
-        rep.rms_log_residual.iter().map(|v| format!("{v:.4}")).collect::<Vec<_>>().join("/")
+        "calibrated {} exposures with {summary}",
+        stack.len()
     ));
-    Ok((r, rep))
-}
-
-/// JSON form of a calibration report.
-pub fn report_json(rep: &DebevecReport) -> serde_json::Value {
-    json!({
-        "samples": rep.samples,
-        "solve_levels": rep.solve_levels,
-        "usable_observations": rep.usable_observations,
-        "rms_log_residual": rep.rms_log_residual,
-    })
+    Ok((response, report))
 }
 
 /// Writes the response plot.
@@ -147,8 +358,9 @@ pub fn write_plot(
 
 pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
     let stack = a.stack.load(Some(&a.output))?;
+    let method = a.method.unwrap_or(a.calib.calibration);
     let clock = std::time::Instant::now();
-    let (response, rep) = calibrate(&stack, &a.calib)?;
+    let (response, report) = calibrate(&stack, &a.calib, method)?;
     let calibrate_ms = clock.elapsed().as_secs_f64() * 1e3;
     hdrkit_io::write_response(&a.output, &response)?;
     say(format!("wrote {}", a.output.display()));
@@ -164,30 +376,16 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
     let mid = response.levels() / 2;
     ctx.emit(json!({
         "command": "calibrate",
-        "method": "debevec",
+        "method": method.name(),
         "images": stack.len(),
         "bits": response.bits(),
         "channels": response.channels(),
         "output": a.output,
         "plot": a.plot,
-        "report": report_json(&rep),
+        "report": report,
         "threads": rayon::current_num_threads(),
         "timing_ms": { "calibrate": calibrate_ms },
         "f_inv_at_mid": (0..response.channels()).map(|c| response.channel(c)[mid]).collect::<Vec<_>>(),
     }));
     Ok(())
-}
-
-impl Default for CalibArgs {
-    /// The command-line defaults.
-    fn default() -> Self {
-        CalibArgs {
-            samples: 200,
-            lambda: 100.0,
-            sampling: "patches".into(),
-            patch_radius: 1,
-            seed: 0,
-            weight: None,
-        }
-    }
 }

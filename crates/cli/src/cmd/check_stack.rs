@@ -52,7 +52,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
     let held = check_stack(&stack, WellExposed::default(), |sub| -> Result<_> {
         let response = match &fixed {
             Some(r) => r.clone(),
-            None => calibrate(sub, &a.calib)?.0,
+            None => calibrate(sub, &a.calib, a.calib.calibration)?.0,
         };
         let merged = merge_with(
             a.merge,
@@ -89,7 +89,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
     ctx.emit(json!({
         "command": "check-stack",
         "merge": a.merge.name(),
-        "calibration": if fixed.is_some() { "given" } else { "debevec" },
+        "calibration": if fixed.is_some() { "given".to_string() } else { format!("{:?}", a.calib.calibration).to_lowercase() },
         "frames": held.iter().map(|h| json!({
             "frame": h.frame, "name": h.name, "time": h.time,
             "psnr_db": h.prediction.psnr_db, "mean_abs_code_error": h.prediction.mean_abs_code_error,

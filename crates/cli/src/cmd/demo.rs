@@ -74,7 +74,8 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         stack.width(),
         stack.height()
     ));
-    let (response, _) = calibrate(&stack, &CalibArgs::default())?;
+    let calib = CalibArgs::default();
+    let (response, _) = calibrate(&stack, &calib, calib.calibration)?;
     let out = |n: &str| a.out.join(n);
     hdrkit_io::write_response(&out("response.csv"), &response)?;
     write_plot(&out("response.png"), &response, None)?;

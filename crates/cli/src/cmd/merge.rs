@@ -1,6 +1,6 @@
 //! `hdrkit merge`: an exposure stack to one radiance map.
 
-use crate::cmd::calibrate::{calibrate, report_json, CalibArgs};
+use crate::cmd::calibrate::{calibrate, CalibArgs};
 use crate::common::{progress_bar, read_response_for, say, Ctx, StackArgs};
 use anyhow::Result;
 use clap::{Args as ClapArgs, ValueEnum};
@@ -177,7 +177,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
     let (response, calibration) = match &a.response {
         Some(p) => (read_response_for(p, &stack, a.resample_response)?, None),
         None => {
-            let (r, rep) = calibrate(&stack, &a.calib)?;
+            let (r, rep) = calibrate(&stack, &a.calib, a.calib.calibration)?;
             (r, Some(rep))
         }
     };
@@ -261,7 +261,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         "clipped_high": rep.clipped_high,
         "clipped_low": rep.clipped_low,
         "noise_model": merged.noise_model,
-        "calibration": calibration.as_ref().map(report_json),
+        "calibration": calibration,
         "threads": rayon::current_num_threads(),
         "timing_ms": { "decode": decode_ms, "calibrate": calibrate_ms, "merge": merge_ms, "write": write_ms },
     }));
