@@ -5,7 +5,8 @@
 //!
 //! `cargo bench -p hdrkit-calibrate --bench robertson` runs criterion. With `HDRKIT_TIMING=R` it
 //! instead times every case R times after one warm-up and prints the median and minimum in ms,
-//! like `../shared/peers/opencv_run.py --repeat R`.
+//! like `../shared/peers/opencv_run.py --repeat R` (R = 0: one run, no timing, e.g. for peak
+//! memory). `HDRKIT_CASE=substring` picks cases.
 
 use criterion::Criterion;
 use hdrkit_calibrate::robertson::{calibrate_robertson, RobertsonParams};
@@ -59,46 +60,83 @@ fn widen_to_16(stack: &ExposureStack) -> ExposureStack {
     ExposureStack::new(frames).unwrap()
 }
 
-fn cases() -> Vec<(String, ExposureStack, RobertsonParams)> {
-    let s8 = memorial();
-    let s16 = widen_to_16(&s8);
+/// What a case runs on.
+#[derive(Clone, Copy)]
+enum Data {
+    /// The memorial stack, 8-bit.
+    Memorial8,
+    /// The memorial stack widened to 16 bits (×257): 256 of the 65536 levels occur.
+    Memorial16,
+    /// A 16-bit virtual camera (484×714, 12 frames about a stop apart): every level occurs.
+    Virtual16,
+}
+
+fn load(data: Data) -> ExposureStack {
+    match data {
+        Data::Memorial8 => memorial(),
+        Data::Memorial16 => widen_to_16(&memorial()),
+        Data::Virtual16 => {
+            let truth = hdrkit_simulate::Scene::Window.render(484, 714, 3).unwrap();
+            let camera = hdrkit_simulate::Camera {
+                bits: 16,
+                ..Default::default()
+            };
+            let times: Vec<f64> = (0..12).map(|i| 2f64.powf(i as f64 * 1.05 - 9.0)).collect();
+            camera.stack(&truth, &times).unwrap()
+        }
+    }
+}
+
+/// The cases: name, data, parameters. Stacks are loaded one case at a time, so that a process
+/// running one case (HDRKIT_CASE) holds only its stack, e.g. for `/usr/bin/time -v`.
+fn cases() -> Vec<(&'static str, Data, RobertsonParams)> {
     vec![
         (
-            "robertson_default_memorial_8bit".into(),
-            s8.clone(),
+            "robertson_default_memorial_8bit",
+            Data::Memorial8,
             RobertsonParams::default(),
         ),
         (
-            "robertson_opencv_settings_memorial_8bit".into(),
-            s8.clone(),
+            "robertson_opencv_settings_memorial_8bit",
+            Data::Memorial8,
             RobertsonParams::opencv(),
         ),
         (
-            "robertson_opencv_criterion_accelerated_memorial_8bit".into(),
-            s8,
+            "robertson_opencv_criterion_accelerated_memorial_8bit",
+            Data::Memorial8,
             RobertsonParams {
                 anderson_memory: 4,
                 ..RobertsonParams::opencv()
             },
         ),
         (
-            "robertson_default_memorial_16bit".into(),
-            s16,
+            "robertson_default_memorial_16bit",
+            Data::Memorial16,
+            RobertsonParams::default(),
+        ),
+        (
+            "robertson_default_virtual_16bit",
+            Data::Virtual16,
             RobertsonParams::default(),
         ),
     ]
 }
 
 fn main() {
+    // HDRKIT_CASE=substring picks the cases.
+    let pick = std::env::var("HDRKIT_CASE").unwrap_or_default();
+    let cases: Vec<_> = cases()
+        .into_iter()
+        .filter(|c| c.0.contains(&pick))
+        .collect();
     if let Some(repeat) = std::env::var("HDRKIT_TIMING")
         .ok()
         .and_then(|v| v.parse::<usize>().ok())
     {
-        // HDRKIT_CASE=substring picks the cases to time.
-        let pick = std::env::var("HDRKIT_CASE").unwrap_or_default();
-        for (name, stack, p) in cases().into_iter().filter(|c| c.0.contains(&pick)) {
+        for (name, data, p) in cases {
+            let stack = load(data);
             let (_, rep) = calibrate_robertson(&stack, &p, &no_progress).unwrap();
-            let mut ms: Vec<f64> = (0..repeat.max(1))
+            let mut ms: Vec<f64> = (0..repeat)
                 .map(|_| {
                     let t = Instant::now();
                     calibrate_robertson(&stack, &p, &no_progress).unwrap();
@@ -106,19 +144,24 @@ fn main() {
                 })
                 .collect();
             ms.sort_by(f64::total_cmp);
+            let (median, min) = match ms.len() {
+                0 => (f64::NAN, f64::NAN),
+                n => (ms[n / 2], ms[0]),
+            };
             println!(
-                "{name}: median {:.1} ms, min {:.1} ms, {} iterations, threads {}",
-                ms[ms.len() / 2],
-                ms[0],
+                "{name}: median {median:.1} ms, min {min:.1} ms, {} iterations, threads {}, \
+                 observed levels {:?}",
                 rep.iterations,
-                rayon::current_num_threads()
+                rayon::current_num_threads(),
+                rep.observed_levels
             );
         }
         return;
     }
     let mut c = Criterion::default().sample_size(10).configure_from_args();
-    for (name, stack, p) in cases() {
-        c.bench_function(&name, |b| {
+    for (name, data, p) in cases {
+        let stack = load(data);
+        c.bench_function(name, |b| {
             b.iter(|| calibrate_robertson(&stack, &p, &no_progress).unwrap())
         });
     }

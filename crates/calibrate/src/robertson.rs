@@ -34,11 +34,13 @@
 //! seed 001 §3.2 advises) are recovered within a few percent. At 16 bits every level is a mean
 //! over few observations, so the table carries per-level noise.
 //!
-//! **Memory**: no matrices. Per pass the work is fused per row (merge the row, then add `t_i x_j`
-//! to per-level sums), so besides the stack only per-level accumulators (`levels × channels`, one
-//! set per rayon work block) and row buffers are held — a few MiB at 16 bits, independent of the
-//! image size and linear in the number of levels. **Time**: one pass over the (optionally
-//! subsampled, [`Subsample`]) pixels per iteration.
+//! **Memory**: no matrices and no per-pixel buffers. Per pass the work is fused per row (merge the
+//! row, then add `t_i x_j` to per-level sums), so besides the stack only per-level arrays are held
+//! (`levels × channels`: the sums of each rayon work block, the curves, Anderson's few previous
+//! iterates) and row buffers: about 180 bytes per level and channel, 35 MB for a 3-channel 16-bit
+//! calibration (measured with massif), independent of the image size and linear in the number of
+//! levels. **Time**: one pass over the (optionally subsampled, [`Subsample`]) pixels per
+//! iteration.
 
 use crate::error::{CalibrateError, Result};
 use hdrkit_core::{CodeData, ExposureStack, Response, Weight};
@@ -53,7 +55,7 @@ use rayon::prelude::*;
 pub enum Convergence {
     /// The mean over observed levels and channels of the relative change
     /// `|I_new(z) − I_old(z)| / I_new(z)` (absolute change where `I_new(z) = 0`). It does not
-    /// depend on the bit depth or on the curve's range. Default, with a threshold of `1e-3`
+    /// depend on the bit depth or on the curve's range. Default, with a threshold of `1e-4`
     /// (see [`RobertsonParams::threshold`]).
     #[default]
     MeanRelative,
@@ -106,11 +108,11 @@ pub enum Subsample {
 
 impl Default for Subsample {
     /// `Pixels(4_194_304)`: every pixel of images up to 4 Mpx (OpenCV's memorial stack has
-    /// 0.35 Mpx), every k-th row of larger ones. The curve is a per-level mean, so its noise is set
-    /// by the observations per level: 4 Mpx give every level at least as many as the whole
-    /// memorial stack, whose curve is already within 0.002 (relative) of its all-pixel fixed
-    /// point. Halving the memorial stack itself (every 2nd row) moves its sparsely observed levels
-    /// by up to 8 % (codes 13..250), which is why small images keep every pixel.
+    /// 0.35 Mpx), every k-th row of larger ones, whose subsample then still gives every level more
+    /// observations than the whole memorial stack does. Smaller images keep every pixel because
+    /// the curve depends on the data more than the per-level means suggest (its poorly determined
+    /// directions amplify sampling noise): every 2nd row of the memorial stack moves its curve by
+    /// up to 2.6 % over codes 26..230, 8 % over 13..250.
     fn default() -> Self {
         Subsample::Pixels(1 << 22)
     }
@@ -123,9 +125,10 @@ impl Default for Subsample {
 pub struct RobertsonParams {
     /// Largest number of iterations. Default 30 (OpenCV's).
     pub max_iter: usize,
-    /// Stop once the change measured by `convergence` falls below this. Default `1e-3` for
-    /// [`Convergence::MeanRelative`] (0.1 % mean relative change of the curve); OpenCV's 0.01 goes
-    /// with [`Convergence::OpenCv`].
+    /// Stop once the change measured by `convergence` falls below this. Default `1e-4` for
+    /// [`Convergence::MeanRelative`] (0.01 % mean relative change per pass; on the memorial stack
+    /// 8 passes, within 0.03 % of the curve a threshold of 1e-7 gives); OpenCV's 0.01 goes with
+    /// [`Convergence::OpenCv`].
     pub threshold: f64,
     /// How the change between iterations is measured. Default [`Convergence::MeanRelative`].
     pub convergence: Convergence,
@@ -152,7 +155,7 @@ impl Default for RobertsonParams {
     fn default() -> Self {
         RobertsonParams {
             max_iter: 30,
-            threshold: 1e-5,
+            threshold: 1e-4,
             convergence: Convergence::MeanRelative,
             weight: Weight::Robertson,
             subsample: Subsample::default(),

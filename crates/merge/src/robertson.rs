@@ -270,14 +270,18 @@ impl RobertsonKernel<'_> {
         match row(&self.stack.frames()[j].image, y) {
             RowRef::U8(r) => {
                 let luts = &self.frame_u8[j];
-                for (k, (&z, o)) in r.iter().zip(out.iter_mut()).enumerate() {
-                    *o = luts[k % ch][z as usize][1];
+                for (px, o) in r.chunks_exact(ch).zip(out.chunks_exact_mut(ch)) {
+                    for ((&z, o), lut) in px.iter().zip(o.iter_mut()).zip(luts) {
+                        *o = lut[z as usize][1];
+                    }
                 }
             }
             RowRef::U16(r) => {
                 let t2 = self.times[j].1;
-                for (k, (&z, o)) in r.iter().zip(out.iter_mut()).enumerate() {
-                    *o = self.shared_u16[k % ch][z as usize][1] * t2;
+                for (px, o) in r.chunks_exact(ch).zip(out.chunks_exact_mut(ch)) {
+                    for ((&z, o), lut) in px.iter().zip(o.iter_mut()).zip(&self.shared_u16) {
+                        *o = lut[z as usize][1] * t2;
+                    }
                 }
             }
         }
