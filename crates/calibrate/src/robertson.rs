@@ -229,8 +229,13 @@ pub fn calibrate_robertson(
     let (w, h, ch) = (stack.width(), stack.height(), stack.channels());
     let levels = stack.levels();
     let mid = levels / 2;
+    if levels < 3 {
+        return Err(CalibrateError::Degenerate(
+            "a 1-bit stack has no code between black and clipped".into(),
+        ));
+    }
     let wt = p.weight.table(levels);
-    if !(1..levels.saturating_sub(1)).any(|z| wt[z] > 0.0) {
+    if !(1..levels - 1).any(|z| wt[z] > 0.0) {
         return Err(CalibrateError::Parameter(format!(
             "the {} weight is zero at every code between black and clipped",
             p.weight.name()
@@ -381,13 +386,12 @@ pub fn calibrate_robertson(
                 Update::Plain => counts[z * ch + c],
                 Update::LeaveOneOut => counts[z * ch + c] - self_weight[z * ch + c],
             };
-            let observed: Vec<bool> = (0..levels)
+            let mut observed: Vec<bool> = (0..levels)
                 .map(|z| {
                     let (n, i) = (counts[z * ch + c], info(z));
                     n > 0.0 && i >= MIN_INFORMATION && i >= 1e-4 * n
                 })
                 .collect();
-            observed_levels[c] = observed.iter().filter(|&&o| o).count();
             let mut v: Vec<f64> = (0..levels)
                 .map(|z| {
                     let (s, n, a) = (
@@ -403,6 +407,12 @@ pub fn calibrate_robertson(
                     }
                 })
                 .collect();
+            // A mean of 0 (every observation said 0, or rounding left nothing) would make the
+            // code unusable for the merge: such a level is filled like an empty one.
+            for (o, v) in observed.iter_mut().zip(&v) {
+                *o &= v.is_finite() && *v > 0.0;
+            }
+            observed_levels[c] = observed.iter().filter(|&&o| o).count();
             if !fill_empty_levels(&mut v, &observed) {
                 return Err(CalibrateError::Degenerate(format!(
                     "channel {c}: no pixel is well exposed (neither black nor clipped) in any \
@@ -442,13 +452,6 @@ pub fn calibrate_robertson(
         progress(iter as u64 + 1, p.max_iter as u64);
         if change < p.threshold || iter + 1 == p.max_iter {
             converged = change < p.threshold;
-            let tables = tables
-                .into_iter()
-                .map(|t| {
-                    let m = t[mid];
-                    t.into_iter().map(|v| v / m).collect()
-                })
-                .collect();
             mapped = Response::new(stack.bits(), tables)?;
             break;
         }
@@ -826,6 +829,24 @@ mod tests {
             }
             assert!(r.channel(0).iter().all(|v| v.is_finite()));
         }
+    }
+
+    #[test]
+    fn every_bit_depth_gives_a_finite_curve() {
+        for bits in [2u8, 3, 4, 6, 7, 9, 10, 14, 16] {
+            let stack = gamma_stack(bits, false);
+            for p in [RobertsonParams::default(), RobertsonParams::opencv()] {
+                let (r, rep) = calibrate_robertson(&stack, &p, &no_progress).unwrap();
+                assert_eq!((r.bits(), rep.levels), (bits, 1 << bits));
+                assert!(r.channel(0).iter().all(|v| v.is_finite() && *v >= 0.0));
+                assert_eq!(r.channel(0)[1 << (bits - 1)], 1.0, "{bits} bits");
+            }
+        }
+        let one_bit = gamma_stack(1, false);
+        assert!(matches!(
+            calibrate_robertson(&one_bit, &Default::default(), &no_progress),
+            Err(CalibrateError::Degenerate(_))
+        ));
     }
 
     #[test]
