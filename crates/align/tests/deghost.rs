@@ -1,0 +1,410 @@
+//! Deghosting end to end: a stack from the virtual camera with an object that sits at another
+//! place in some exposures, merged with and without the ghost masks.
+
+mod common;
+
+use hdrkit_align::{ghost_masks, AlignError, DeghostParams, GhostMasks};
+use hdrkit_core::{
+    no_progress, CodeData, CodeImage, ExposureStack, Frame, Image, Radiance, Response,
+};
+use hdrkit_merge::{merge_debevec_masked, MergeParams};
+use hdrkit_simulate::{auto_times, Bracketing, Camera, Scene};
+
+const W: usize = 480;
+const H: usize = 360;
+
+/// A rectangle `x0..x1 × y0..y1`.
+#[derive(Clone, Copy, Debug)]
+struct Rect(usize, usize, usize, usize);
+
+impl Rect {
+    fn contains(&self, x: usize, y: usize) -> bool {
+        (self.0..self.1).contains(&x) && (self.2..self.3).contains(&y)
+    }
+    /// Grown by `d` pixels on every side.
+    fn grown(&self, d: usize) -> Rect {
+        Rect(
+            self.0.saturating_sub(d),
+            self.1 + d,
+            self.2.saturating_sub(d),
+            self.3 + d,
+        )
+    }
+}
+
+/// `scene` with a uniform `rgb` object painted over `r`.
+fn with_object(scene: &Radiance, r: Rect, rgb: [f32; 3]) -> Radiance {
+    let mut out = scene.clone();
+    let ch = out.channels();
+    for y in r.2..r.3 {
+        for x in r.0..r.1 {
+            let i = (y * W + x) * ch;
+            out.data_mut()[i..i + 3].copy_from_slice(&rgb);
+        }
+    }
+    out
+}
+
+struct Moving {
+    stack: ExposureStack,
+    /// Radiance each frame saw.
+    truths: Vec<Radiance>,
+    response: Response,
+    /// Where the object is in some frame.
+    places: Vec<Rect>,
+}
+
+/// 7 exposures of the window scene; a light grey object (a lit figure, radiance ≈ 0.4, 2–6 ×
+/// the wall) stands at `places[0]` in the three shortest frames, at `places[1]` in the middle one
+/// and at `places[2]` in the three longest.
+fn moving_stack() -> Moving {
+    let camera = Camera::default();
+    let scene = Scene::Window.render(W, H, 3).unwrap();
+    let times = auto_times(&scene, 7, &camera, &Bracketing::default()).unwrap();
+    let places = vec![
+        Rect(150, 195, 140, 250), // the wall left of the window, below the picture
+        Rect(60, 105, 150, 260),  // in front of the bookshelf
+        Rect(425, 470, 120, 240), // the wall right of the window
+    ];
+    let obj = [0.45, 0.4, 0.35];
+    let at = [0, 0, 0, 1, 2, 2, 2];
+    let truths: Vec<Radiance> = at
+        .iter()
+        .map(|&k| with_object(&scene, places[k], obj))
+        .collect();
+    let frames = truths
+        .iter()
+        .zip(&times)
+        .enumerate()
+        .map(|(i, (r, &t))| Frame {
+            image: camera.expose(r, t, i as u64).unwrap(),
+            time: t,
+            name: format!("moving{i}"),
+        })
+        .collect();
+    Moving {
+        stack: ExposureStack::new(frames).unwrap(),
+        truths,
+        response: camera.inverse_response(3).unwrap(),
+        places,
+    }
+}
+
+/// log2(a/b) of the luminances at pixel i.
+fn log_ratio(a: &Radiance, b: &Radiance, i: usize) -> f64 {
+    let la = a.pixel(i % W, i / W);
+    let lb = b.pixel(i % W, i / W);
+    let y = |p: &[f32]| 0.2126 * p[0] as f64 + 0.7152 * p[1] as f64 + 0.0722 * p[2] as f64;
+    (y(la).max(1e-12) / y(lb).max(1e-12)).log2()
+}
+
+fn percentile(mut v: Vec<f64>, p: f64) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[((v.len() - 1) as f64 * p / 100.0).round() as usize]
+}
+
+fn merge(stack: &ExposureStack, response: &Response, masks: Option<&[Image<u8>]>) -> Radiance {
+    merge_debevec_masked(
+        stack,
+        response,
+        &MergeParams::default(),
+        masks,
+        &no_progress,
+    )
+    .unwrap()
+    .0
+}
+
+/// Fraction of the pixels `keep(x, y)` selects that every mask keeps, worst frame.
+fn kept(g: &GhostMasks, w: usize, keep: impl Fn(usize, usize) -> bool) -> f64 {
+    g.masks
+        .iter()
+        .map(|m| {
+            let (mut n, mut k) = (0usize, 0usize);
+            for (i, &v) in m.data().iter().enumerate() {
+                if keep(i % w, i / w) {
+                    n += 1;
+                    k += usize::from(v);
+                }
+            }
+            k as f64 / n as f64
+        })
+        .fold(1.0, f64::min)
+}
+
+#[test]
+fn deghosted_merge_shows_the_reference_view() {
+    let m = moving_stack();
+    let g = ghost_masks(&m.stack, &m.response, &DeghostParams::default()).unwrap();
+    assert_eq!(g.reference, 4, "the best exposed frame on average");
+    assert_eq!(
+        g.masks[g.reference]
+            .data()
+            .iter()
+            .filter(|&&v| v == 0)
+            .count(),
+        0
+    );
+    let truth = &m.truths[g.reference];
+    let plain = merge(&m.stack, &m.response, None);
+    let clean = merge(&m.stack, &m.response, Some(&g.masks));
+    let near_object = |x: usize, y: usize| m.places.iter().any(|r| r.grown(4).contains(x, y));
+    // The response's gauge (f⁻¹(mid code) = 1) fixes the merge's scale only up to a factor: take
+    // it from the static part of the scene.
+    let scale = percentile(
+        (0..W * H)
+            .filter(|&i| !near_object(i % W, i / W))
+            .map(|i| log_ratio(&plain, truth, i))
+            .collect(),
+        50.0,
+    );
+    let err = |a: &Radiance, i: usize| (log_ratio(a, truth, i) - scale).abs();
+    let stats = |a: &Radiance, sel: &dyn Fn(usize, usize) -> bool| {
+        let v: Vec<f64> = (0..W * H)
+            .filter(|&i| sel(i % W, i / W))
+            .map(|i| err(a, i))
+            .collect();
+        (percentile(v.clone(), 50.0), percentile(v, 95.0))
+    };
+    // Each place the object visited: the deghosted merge shows what the reference saw.
+    for (k, r) in m.places.iter().enumerate() {
+        let inside = |x: usize, y: usize| r.contains(x, y);
+        let (pm, p95) = stats(&plain, &inside);
+        let (cm, c95) = stats(&clean, &inside);
+        eprintln!(
+            "place {k}: |log2 error| plain median {pm:.3} p95 {p95:.3}, deghosted median {cm:.3} p95 {c95:.3}"
+        );
+        assert!(cm < 0.1 && c95 < 0.3, "place {k}: deghosted {cm} {c95}");
+    }
+    let in_object = |x: usize, y: usize| m.places.iter().any(|r| r.contains(x, y));
+    let (pm, p95) = stats(&plain, &in_object);
+    let (cm, c95) = stats(&clean, &in_object);
+    eprintln!("object regions: plain median {pm:.3} p95 {p95:.3}; deghosted median {cm:.3} p95 {c95:.3} (stops)");
+    assert!(
+        pm > 0.5 && p95 > 3.0,
+        "the plain merge shows the ghosts: {pm} {p95}"
+    );
+    assert!(cm < 0.06 && c95 < 0.2, "deghosted {cm} {c95}");
+    // Static regions: every mask keeps them, so the merge is the plain merge there.
+    let outside = |x: usize, y: usize| !near_object(x, y);
+    let keep = kept(&g, W, outside);
+    let same = (0..W * H)
+        .filter(|&i| outside(i % W, i / W))
+        .filter(|&i| plain.pixel(i % W, i / W) == clean.pixel(i % W, i / W))
+        .count() as f64
+        / (0..W * H).filter(|&i| outside(i % W, i / W)).count() as f64;
+    let (sm, s95) = stats(&clean, &outside);
+    eprintln!(
+        "static: worst mask keeps {:.4} %, merge unchanged at {:.4} %, |log2 error| median {sm:.3} p95 {s95:.3}",
+        100.0 * keep,
+        100.0 * same
+    );
+    assert!(keep >= 0.999 && same >= 0.999);
+    eprintln!(
+        "reference {}, noise scale {:?}, rejected {:?}, inconsistent {:?}",
+        g.reference, g.noise_scale, g.rejected_pixels, g.inconsistent_pixels
+    );
+}
+
+#[test]
+fn a_static_stack_keeps_nearly_everything() {
+    let camera = Camera::default();
+    let scene = Scene::Window.render(W, H, 3).unwrap();
+    let times = auto_times(&scene, 7, &camera, &Bracketing::default()).unwrap();
+    let stack = camera.stack(&scene, &times).unwrap();
+    let g = ghost_masks(
+        &stack,
+        &camera.inverse_response(3).unwrap(),
+        &DeghostParams::default(),
+    )
+    .unwrap();
+    let worst = *g.rejected_pixels.iter().max().unwrap();
+    eprintln!(
+        "static virtual-camera stack: rejected {:?}, noise scale {:?}",
+        g.rejected_pixels, g.noise_scale
+    );
+    assert!(worst <= W * H / 1000, "{worst} false ghost pixels");
+}
+
+/// Memorial with hdrkit's own Debevec calibration.
+fn memorial_with_response() -> Option<(ExposureStack, Response)> {
+    let stack = common::memorial()?;
+    let (response, _) = hdrkit_calibrate::calibrate_debevec(&stack, &Default::default()).unwrap();
+    Some((stack, response))
+}
+
+#[test]
+fn memorial_static_and_with_a_pasted_ghost() {
+    let Some((stack, response)) = memorial_with_response() else {
+        return;
+    };
+    let (w, h) = (stack.width(), stack.height());
+    let t = std::time::Instant::now();
+    let g = ghost_masks(&stack, &response, &DeghostParams::default()).unwrap();
+    let ms = t.elapsed().as_secs_f64() * 1e3;
+    let worst = *g.rejected_pixels.iter().max().unwrap() as f64 / (w * h) as f64;
+    eprintln!(
+        "memorial (static): {ms:.0} ms, reference {}, noise scale {:?}, rejected {:?} (worst {:.2} %)",
+        g.reference,
+        g.noise_scale,
+        g.rejected_pixels,
+        100.0 * worst
+    );
+    assert!(worst < 0.01);
+
+    // A "moving object" on real data: in the shortest frames, a 60 × 60 block of the altar
+    // steps is replaced by the same frame's codes of the rosette window (a bright thing that was
+    // there only while those frames were taken). The reference (a long exposure) saw the steps.
+    // Measured in the block: (a) against the reference exposure's own estimate f⁻¹(z)/t (the
+    // steps are well exposed in it); (b) against the untouched series merged with the same masks,
+    // which isolates what the pasted samples still do (the untouched merge itself differs from
+    // either by up to 0.3 stops here, from the short frames' pedestal codes).
+    for last in [14, 15] {
+        let ghosted = paste(&stack, 8..=last, (146, 78), (200, 560), 60);
+        let g = ghost_masks(&ghosted, &response, &DeghostParams::default()).unwrap();
+        assert!(g.reference < 8);
+        let plain = merge(&ghosted, &response, None);
+        let clean = merge(&ghosted, &response, Some(&g.masks));
+        let same_masks = merge(&stack, &response, Some(&g.masks));
+        let rf = &ghosted.frames()[g.reference];
+        let ref_estimate: Vec<f32> = (0..w * h * 3)
+            .map(|k| {
+                (response.channel(k % 3)[usize::from(rf.image.data().get(k))] / rf.time) as f32
+            })
+            .collect();
+        let ref_estimate = Radiance::from_vec(w, h, 3, ref_estimate).unwrap();
+        let block = |x: usize, y: usize| (200..260).contains(&x) && (560..620).contains(&y);
+        let err = |a: &Radiance, b: &Radiance| {
+            let v: Vec<f64> = (0..w * h)
+                .filter(|&i| block(i % w, i / w))
+                .map(|i| log_ratio_at(a, b, i % w, i / w).abs())
+                .collect();
+            (percentile(v.clone(), 50.0), percentile(v, 95.0))
+        };
+        let (pm, p95) = err(&plain, &ref_estimate);
+        let (cm, c95) = err(&clean, &ref_estimate);
+        let (sm, s95) = err(&clean, &same_masks);
+        let away =
+            |x: usize, y: usize| !(block(x, y) || block(x.saturating_sub(8), y.saturating_sub(8)));
+        eprintln!(
+            "memorial, block pasted into frames 8..={last}, |log2| in the block: vs the reference \
+             exposure plain median {pm:.3} p95 {p95:.3}, deghosted median {cm:.3} p95 {c95:.3}; \
+             deghosted vs untouched with the same masks median {sm:.4} p95 {s95:.4}; masks keep \
+             {:.2} % elsewhere (worst frame)",
+            100.0 * kept(&g, w, away)
+        );
+        assert!(pm > 3.0, "{pm}");
+        if last == 14 {
+            assert!(cm < 0.1 && c95 < 0.35, "{cm} {c95}");
+            assert!(sm < 1e-3 && s95 < 1e-3, "{sm} {s95}");
+        } else {
+            // Frame 15 (1/1024 s) reads 13–22 everywhere, the black pedestal: below the valid
+            // codes, so deghosting cannot tell steps from window there, but the merge's hat still
+            // weighs those codes 13–22 of 127 and multiplies them by 1024.
+            assert!(cm < 0.15 && c95 < 0.5, "{cm} {c95}");
+            assert!(sm < 0.05, "{sm}");
+        }
+    }
+}
+
+/// `stack` with, in the frames `which`, the `side × side` block at `dst` replaced by the one at
+/// `src` of the same frame.
+fn paste(
+    stack: &ExposureStack,
+    which: std::ops::RangeInclusive<usize>,
+    src: (usize, usize),
+    dst: (usize, usize),
+    side: usize,
+) -> ExposureStack {
+    let (w, h) = (stack.width(), stack.height());
+    let frames = stack
+        .frames()
+        .iter()
+        .enumerate()
+        .map(|(i, f)| {
+            if !which.contains(&i) {
+                return f.clone();
+            }
+            let CodeData::U8(mut v) = f.image.data().clone() else {
+                unreachable!("memorial is 8-bit")
+            };
+            for y in 0..side {
+                for x in 0..side {
+                    for c in 0..3 {
+                        v[((dst.1 + y) * w + dst.0 + x) * 3 + c] =
+                            v[((src.1 + y) * w + src.0 + x) * 3 + c];
+                    }
+                }
+            }
+            Frame {
+                image: CodeImage::new(w, h, 3, 8, CodeData::U8(v)).unwrap(),
+                ..f.clone()
+            }
+        })
+        .collect();
+    ExposureStack::new(frames).unwrap()
+}
+
+fn log_ratio_at(a: &Radiance, b: &Radiance, x: usize, y: usize) -> f64 {
+    let l = |p: &[f32]| 0.2126 * p[0] as f64 + 0.7152 * p[1] as f64 + 0.0722 * p[2] as f64;
+    (l(a.pixel(x, y)).max(1e-12) / l(b.pixel(x, y)).max(1e-12)).log2()
+}
+
+#[test]
+fn bad_input_gives_clear_errors() {
+    let m = moving_stack();
+    // A two-channel response for RGB frames.
+    let two = Response::new(
+        8,
+        vec![
+            m.response.channel(0).to_vec(),
+            m.response.channel(1).to_vec(),
+        ],
+    )
+    .unwrap();
+    let e = ghost_masks(&m.stack, &two, &DeghostParams::default()).unwrap_err();
+    assert!(matches!(e, AlignError::Response(_)), "{e:?}");
+    assert!(
+        e.to_string().contains("2 channels") && e.to_string().contains("3"),
+        "{e}"
+    );
+    // A one-channel response serves every channel.
+    let one = Response::new(8, vec![m.response.channel(1).to_vec()]).unwrap();
+    assert!(ghost_masks(&m.stack, &one, &DeghostParams::default()).is_ok());
+    // RGB response, grey frames.
+    let grey: Vec<Frame> = m
+        .stack
+        .frames()
+        .iter()
+        .map(|f| {
+            let v: Vec<u8> = (0..W * H).map(|p| f.image.code(p, 1) as u8).collect();
+            Frame {
+                image: CodeImage::from_u8(W, H, 1, v).unwrap(),
+                ..f.clone()
+            }
+        })
+        .collect();
+    let grey = ExposureStack::new(grey).unwrap();
+    let e = ghost_masks(&grey, &m.response, &DeghostParams::default()).unwrap_err();
+    assert!(e.to_string().contains("3 channels"), "{e}");
+    // A response that is zero over the valid codes.
+    let zero = Response::new(8, vec![vec![0.0; 256]; 3]).unwrap();
+    assert!(ghost_masks(&m.stack, &zero, &DeghostParams::default()).is_err());
+    // Parameters.
+    let bad = DeghostParams {
+        reference: Some(7),
+        ..DeghostParams::default()
+    };
+    assert!(ghost_masks(&m.stack, &m.response, &bad)
+        .unwrap_err()
+        .to_string()
+        .contains("reference frame 7"));
+    let bad = DeghostParams {
+        valid_low: 0.95,
+        ..DeghostParams::default()
+    };
+    assert!(matches!(
+        ghost_masks(&m.stack, &m.response, &bad),
+        Err(AlignError::Parameter(_))
+    ));
+}
