@@ -252,13 +252,18 @@ pub fn calibrate_robertson(
         Subsample::Pixels(n) => (w * h).div_ceil(n).max(1),
     };
     let rows: Vec<usize> = (0..h).step_by(row_step).collect();
+    // Separate accumulator copies for neighbouring pixels (see `scatter`) while they stay small.
+    let copies = if levels * ch <= 1024 { 4 } else { 1 };
+    // Work blocks, each with its own accumulators: many small ones balance the threads (also when
+    // other processes share the cores), few where the accumulators are large (4 at 16 bits, about
+    // 6 MiB of sums). The blocks do not depend on the thread count and their sums are added in
+    // order, so the result is the same for any number of threads.
     let blocks: Vec<&[usize]> = {
-        let n = (rayon::current_num_threads() * 2).clamp(1, rows.len().max(1));
+        let per_block = copies * levels * ch * std::mem::size_of::<f64>();
+        let n = ((6 << 20) / per_block).clamp(4, 64).min(rows.len().max(1));
         rows.chunks(rows.len().div_ceil(n).max(1)).collect()
     };
     let times = stack.times();
-    // Separate accumulator copies for neighbouring pixels (see `scatter`) while they stay small.
-    let copies = if levels * ch <= 1024 { 4 } else { 1 };
 
     let mut response = match &p.initial {
         None => Response::linear(stack.bits(), ch)?,
@@ -847,6 +852,23 @@ mod tests {
             calibrate_robertson(&one_bit, &Default::default(), &no_progress),
             Err(CalibrateError::Degenerate(_))
         ));
+    }
+
+    #[test]
+    fn the_curve_does_not_depend_on_the_thread_count() {
+        let stack = gamma_stack(10, false);
+        let run = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| calibrate_robertson(&stack, &Default::default(), &no_progress))
+                .unwrap()
+        };
+        let (a, ra) = run(1);
+        let (b, rb) = run(3);
+        assert_eq!(a, b);
+        assert_eq!(ra, rb);
     }
 
     #[test]
