@@ -144,13 +144,12 @@ fn main() {
                 })
                 .collect();
             ms.sort_by(f64::total_cmp);
-            let (median, min) = match ms.len() {
-                0 => (f64::NAN, f64::NAN),
-                n => (ms[n / 2], ms[0]),
+            let timing = match ms.len() {
+                0 => "not timed".to_string(),
+                n => format!("median {:.1} ms, min {:.1} ms", ms[n / 2], ms[0]),
             };
             println!(
-                "{name}: median {median:.1} ms, min {min:.1} ms, {} iterations, threads {}, \
-                 observed levels {:?}",
+                "{name}: {timing}, {} iterations, threads {}, observed levels {:?}",
                 rep.iterations,
                 rayon::current_num_threads(),
                 rep.observed_levels
