@@ -707,3 +707,100 @@ fn align_mtb_undoes_known_shifts() {
         stderr(&o)
     );
 }
+
+#[test]
+fn deghost_keeps_a_moving_object_out_of_the_merge() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let sim = d.join("sim");
+    let o = hdrkit(
+        &[
+            "simulate",
+            "--scene",
+            "window",
+            "--width",
+            "160",
+            "--height",
+            "120",
+            "--times",
+            "0.01,0.03,0.09,0.27,0.8",
+            "--seed",
+            "2",
+            "--out",
+            sim.to_str().unwrap(),
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let list = sim.join("exposures.txt");
+    let resp = d.join("r.csv");
+    let o = hdrkit(
+        &[
+            "calibrate",
+            "--exposures",
+            list.to_str().unwrap(),
+            "-o",
+            resp.to_str().unwrap(),
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let merge = |name: &str, extra: &[&str]| -> (hdrkit_core::Radiance, serde_json::Value) {
+        let out = d.join(name);
+        let mut args = vec![
+            "--json",
+            "merge",
+            "--response",
+            resp.to_str().unwrap(),
+            "--exposures",
+            list.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        args.extend(["-o", out.to_str().unwrap()]);
+        let o = hdrkit(&args, d);
+        assert!(o.status.success(), "{}", stderr(&o));
+        (
+            hdrkit_io::read_radiance(&out).unwrap(),
+            serde_json::from_slice(&o.stdout).unwrap(),
+        )
+    };
+    let (clean, j) = merge("clean.pfm", &["--deghost"]);
+    let reference = j["deghost"]["reference"].as_u64().unwrap() as usize;
+    // Something walks into one exposure (not the reference): a mid-grey block in a 40×30 area.
+    let moved = (reference + 1) % 5;
+    let frame = sim.join(format!("frame_{moved:02}.png"));
+    let img = hdrkit_io::read_codes(&frame).unwrap();
+    let (w, c) = (img.width(), img.channels());
+    let in_block = |p: usize| (60..100).contains(&(p % w)) && (40..70).contains(&(p / w));
+    let data: Vec<u8> = (0..img.data().len())
+        .map(|i| {
+            if in_block(i / c) {
+                128
+            } else {
+                img.data().get(i) as u8
+            }
+        })
+        .collect();
+    hdrkit_io::write_png8(&frame, w, img.height(), c, &data).unwrap();
+    let (ghosted, _) = merge("ghosted.pfm", &[]);
+    let (deghosted, j) = merge("deghosted.pfm", &["--deghost"]);
+    assert!(
+        j["deghost"]["rejected_pixels"][moved].as_u64().unwrap() > 600,
+        "{j}"
+    );
+    // Median relative deviation from the clean merge inside the block.
+    let dev = |m: &hdrkit_core::Radiance| {
+        let mut v: Vec<f32> = (0..m.data().len())
+            .filter(|&i| in_block(i / c) && clean.data()[i] > 0.0)
+            .map(|i| (m.data()[i] / clean.data()[i] - 1.0).abs())
+            .collect();
+        v.sort_by(f32::total_cmp);
+        v[v.len() / 2]
+    };
+    let (with, without) = (dev(&deghosted), dev(&ghosted));
+    eprintln!("block deviation from the clean merge: deghosted {with:.3}, plain {without:.3}");
+    assert!(
+        with < 0.05 && without > 4.0 * with,
+        "deghosted {with}, plain {without}"
+    );
+}

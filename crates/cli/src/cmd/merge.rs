@@ -6,7 +6,7 @@ use anyhow::Result;
 use clap::{Args as ClapArgs, ValueEnum};
 use hdrkit_core::{ExposureStack, Image, Radiance, Response, Weight};
 use hdrkit_merge::{
-    merge_debevec_masked, merge_noise_optimal, robertson::merge_robertson,
+    merge_debevec_masked, merge_noise_optimal, robertson::merge_robertson_masked,
     robertson::RobertsonMergeParams, MergeParams, MergeReport, NoiseMergeParams,
 };
 use serde_json::json;
@@ -47,6 +47,10 @@ pub struct Args {
     /// What --uncertainty holds.
     #[arg(long, value_enum, default_value_t = UncertaintyKind::Relative)]
     pub uncertainty_kind: UncertaintyKind,
+    /// Leave moving objects out: per pixel, exposures whose radiance disagrees with a reference
+    /// exposure beyond their noise are not merged there (see hdrkit-align's ghost_masks).
+    #[arg(long)]
+    pub deghost: bool,
     /// Also write a PNG marking pixels clipped in every exposure (255 clipped high, 128 black).
     #[arg(long, value_name = "PNG")]
     pub mask: Option<PathBuf>,
@@ -136,13 +140,12 @@ pub fn merge_with(
             plain(merge_debevec_masked(stack, response, &p, masks, progress)?)
         }
         Method::Robertson => {
-            if masks.is_some() {
-                anyhow::bail!("the Robertson merge does not take ghost masks yet; use --method debevec or noise-optimal");
-            }
             let p = RobertsonMergeParams {
                 weight: weight.unwrap_or(Weight::Robertson),
             };
-            plain(merge_robertson(stack, response, &p, progress)?)
+            plain(merge_robertson_masked(
+                stack, response, &p, masks, progress,
+            )?)
         }
         Method::NoiseOptimal => {
             let m = merge_noise_optimal(
@@ -188,6 +191,19 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         .as_ref()
         .map(|_| a.calib.weight_or(Weight::Hat))
         .transpose()?;
+    let ghosts = if a.deghost {
+        let g =
+            hdrkit_align::ghost_masks(&stack, &response, &hdrkit_align::DeghostParams::default())?;
+        say(format!(
+            "deghosting against {}: {} samples left out",
+            stack.frames()[g.reference].name,
+            g.rejected_pixels.iter().sum::<usize>()
+        ));
+        Some(g)
+    } else {
+        None
+    };
+    let masks = ghosts.as_ref().map(|g| g.masks.as_slice());
     let bar = progress_bar(ctx, stack.height() as u64, "merging");
     let mut runs = Vec::new();
     let mut result = None;
@@ -199,7 +215,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
             &response,
             weight,
             a.shared_weight,
-            None,
+            masks,
             &|d, _| bar.set_position(d),
         )?;
         runs.push(ms(clock));
@@ -261,6 +277,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         "clipped_high": rep.clipped_high,
         "clipped_low": rep.clipped_low,
         "noise_model": merged.noise_model,
+        "deghost": ghosts.as_ref().map(|g| json!({ "reference": g.reference, "rejected_pixels": g.rejected_pixels })),
         "calibration": calibration,
         "threads": rayon::current_num_threads(),
         "timing_ms": { "decode": decode_ms, "calibrate": calibrate_ms, "merge": merge_ms, "write": write_ms },
