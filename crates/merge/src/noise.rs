@@ -237,7 +237,10 @@ fn fit_noise_model(
     const BINS: usize = 40;
     let (w, h, ch) = (stack.width(), stack.height(), stack.channels());
     // About 300 000 values in all (over every frame and channel) pin the two parameters.
-    let step = ((w * h * ch * stack.len()) as f64 / 300_000.0).sqrt().ceil().max(1.0) as usize;
+    let step = ((w * h * ch * stack.len()) as f64 / 300_000.0)
+        .sqrt()
+        .ceil()
+        .max(1.0) as usize;
     let mut samples: Vec<(f64, f64, f64)> = Vec::new(); // (predicted v, squared residual, quant)
     for (j, f) in stack.frames().iter().enumerate() {
         let time = stack.frames()[j].time;
