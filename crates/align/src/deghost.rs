@@ -15,10 +15,12 @@
 //!    slope, which makes the dark codes of a gamma curve uncertain by tens of per cent) plus a
 //!    relative floor `ρ` (`relative_noise`: response error, flare); `s ≥ 1` widens the model per
 //!    channel to the disagreement the stack itself shows between neighbouring exposures
-//!    (`fit_noise`). A code above the valid range only says `ln E ≥` the bound of the highest
-//!    valid code, one below it only `ln E ≤` that of the lowest, so clipped samples are tested
-//!    too (a dark object moved into a bright area of a long exposure is found although its codes
-//!    are 0).
+//!    (`fit_noise`). As a judge, a code above the valid range only says `ln E ≥` the bound of the
+//!    highest valid code, one below it only `ln E ≤` that of the lowest, so clipped judges still
+//!    judge (a dark object moved into a bright area that the reference clips is found). As a
+//!    tested sample, such a code is held to its face value, as a merge will use it
+//!    (`face_value`): `[ln f⁻¹(z − d), ln f⁻¹(z + d)] − ln t_j`, `d = k·s·σ_code` codes, open
+//!    where that runs into code 0 or the top code (which merges leave out anyway).
 //! 3. **Per pixel**, the frames are visited from the reference outwards in exposure order
 //!    (nearest exposures first, the shorter first on ties). The first visited frame is the
 //!    judge: its intervals, widened to their union over the pixel's 3 × 3 neighbourhood
@@ -89,6 +91,12 @@ pub struct DeghostParams {
     /// by more than 5 % in places; on Debevec's memorial series with hdrkit's own calibration the
     /// factors are about 1.4–1.6, on the virtual camera 1.
     pub fit_noise: bool,
+    /// Whether a code outside the valid range (other than 0 and the top code) is tested at face
+    /// value, as a merge will use it: its point estimate within `k·s·σ_code` codes (see the
+    /// module documentation). Default true. Off, such a code only bounds the radiance (`≤` or
+    /// `≥` the nearest valid code), which is all it tells — but a merge still weighs it by its
+    /// hat weight and takes its face value.
+    pub face_value: bool,
 }
 
 impl Default for DeghostParams {
@@ -105,6 +113,7 @@ impl Default for DeghostParams {
             dilate: 2,
             neighbourhood: 1,
             fit_noise: true,
+            face_value: true,
         }
     }
 }
@@ -173,6 +182,9 @@ struct Channel {
     sigma: Vec<f64>,
     first: usize,
     last: usize,
+    /// The model's code noise (codes at the stack's depth) and relative floor.
+    sigma_code: f64,
+    rho: f64,
 }
 
 impl Channel {
@@ -222,6 +234,8 @@ fn channel_models(response: &Response, p: &DeghostParams) -> Result<Vec<Channel>
                 sigma,
                 first,
                 last,
+                sigma_code,
+                rho: p.relative_noise,
             })
         })
         .collect()
@@ -284,17 +298,32 @@ fn noise_scale(stack: &ExposureStack, model: &[Channel], order: &[usize]) -> Vec
 struct Intervals {
     lo: Vec<Vec<f32>>,
     hi: Vec<Vec<f32>>,
+    /// The intervals a code stands for when it is tested against a judge (see [`intervals`]).
+    test_lo: Vec<Vec<f32>>,
+    test_hi: Vec<Vec<f32>>,
 }
 
-/// The intervals of every code: `ln f⁻¹ ± k·scale·σ` for valid codes, half-open beyond them.
-fn intervals(model: &[Channel], scale: &[f64], k: f64) -> Intervals {
+/// The intervals of every code, per channel.
+///
+/// As a judge, a valid code stands for `ln f⁻¹(z) ± k·scale·σ(z)`, a code below the valid range
+/// for `≤` the first valid code's upper bound and one above it for `≥` the last one's lower
+/// bound: that is all such a code says about the radiance.
+///
+/// As a tested sample, a code outside the valid range (but neither 0 nor the top code, which
+/// every merge leaves out) is held to what the merge will make of it: its point estimate, within
+/// `d = k·scale·σ_code` codes, `[ln f⁻¹(z − d), ln f⁻¹(z + d)]` widened by `k·scale·ρ` (open where
+/// `z − d < 1` or `z + d` reaches the top code). A merge weighs code 8 of 255 by 8/127 (hat) and
+/// takes it at face value, so a bright object at code 8 in a short exposure, in front of a dark
+/// shelf the reference sees at code 50, would still shift the merge by half a stop.
+fn intervals(model: &[Channel], scale: &[f64], k: f64, face_value: bool) -> Intervals {
     let (mut lo, mut hi) = (Vec::new(), Vec::new());
-
+    let (mut test_lo, mut test_hi) = (Vec::new(), Vec::new());
     for (m, &s) in model.iter().zip(scale) {
         let half = |z: usize| k * s * m.sigma[z];
         let floor_hi = (m.ln[m.first] + half(m.first)) as f32;
         let ceil_lo = (m.ln[m.last] - half(m.last)) as f32;
         let levels = m.ln.len();
+        let top = levels - 1;
         let (mut l, mut h) = (vec![0f32; levels], vec![0f32; levels]);
         for z in 0..levels {
             if m.valid(z) {
@@ -310,10 +339,32 @@ fn intervals(model: &[Channel], scale: &[f64], k: f64) -> Intervals {
                 h[z] = floor_hi;
             }
         }
+        let (mut tl, mut th) = (l.clone(), h.clone());
+        let d = (k * s * m.sigma_code).round().max(1.0) as usize;
+        let margin = k * s * m.rho;
+        for z in 1..top {
+            if !face_value || m.valid(z) || !m.ln[z].is_finite() {
+                continue;
+            }
+            let below = z.checked_sub(d).filter(|&b| b >= 1 && m.ln[b].is_finite());
+            tl[z] = below.map_or(f32::NEG_INFINITY, |b| (m.ln[b] - margin) as f32);
+            th[z] = if z + d >= top {
+                f32::INFINITY
+            } else {
+                (m.ln[z + d] + margin) as f32
+            };
+        }
         lo.push(l);
         hi.push(h);
+        test_lo.push(tl);
+        test_hi.push(th);
     }
-    Intervals { lo, hi }
+    Intervals {
+        lo,
+        hi,
+        test_lo,
+        test_hi,
+    }
 }
 
 /// The frame with the highest mean hat weight over all its samples (the best exposed on
@@ -402,7 +453,7 @@ pub fn ghost_masks(
     } else {
         vec![1.0; ch]
     };
-    let tables = intervals(&model, &scale, params.k);
+    let tables = intervals(&model, &scale, params.k, params.face_value);
     let order = visit_order(stack, reference);
     let (w, h, n) = (stack.width(), stack.height(), stack.len());
     let ln_t: Vec<f32> = stack.times().iter().map(|t| t.ln() as f32).collect();
@@ -421,6 +472,7 @@ pub fn ghost_masks(
             let mut own = Rows::new((yb - ya) * m);
             let mut hull = Rows::new((y1 - y0) * m);
             let mut judge = Rows::new((y1 - y0) * m);
+            let mut tested = Rows::new(m);
             for (step, &j) in order.iter().enumerate() {
                 let img = &stack.frames()[j].image;
                 for yy in ya..yb {
@@ -429,7 +481,7 @@ pub fn ghost_masks(
                         img,
                         yy,
                         ln_t[j],
-                        &tables,
+                        (&tables.lo, &tables.hi),
                         &mut own.lo[k.clone()],
                         &mut own.hi[k],
                     );
@@ -454,12 +506,14 @@ pub fn ghost_masks(
                     continue;
                 }
                 for y in y0..y1 {
-                    let (r_own, r_band) = ((y - ya) * m, (y - y0) * m);
+                    let r_band = (y - y0) * m;
                     let out = &mut out[(y - y0) * w * n..(y - y0 + 1) * w * n];
+                    let t = (&tables.test_lo[..], &tables.test_hi[..]);
+                    row_intervals(img, y, ln_t[j], t, &mut tested.lo, &mut tested.hi);
                     for x in 0..w {
-                        let o = r_own + x * ch..r_own + (x + 1) * ch;
+                        let o = x * ch..(x + 1) * ch;
                         let k = r_band + x * ch..r_band + (x + 1) * ch;
-                        let (ol, oh) = (&own.lo[o.clone()], &own.hi[o]);
+                        let (ol, oh) = (&tested.lo[o.clone()], &tested.hi[o]);
                         let (jl, jh) = (&mut judge.lo[k.clone()], &mut judge.hi[k.clone()]);
                         let consistent = (0..ch).all(|c| ol[c].max(jl[c]) <= oh[c].min(jh[c]));
                         if !consistent {
@@ -516,15 +570,15 @@ fn row_intervals(
     img: &CodeImage,
     y: usize,
     ln_t: f32,
-    t: &Intervals,
+    (tlo, thi): (&[Vec<f32>], &[Vec<f32>]),
     lo: &mut [f32],
     hi: &mut [f32],
 ) {
     let n = img.width() * img.channels();
     let r = y * n..(y + 1) * n;
     match img.data() {
-        CodeData::U8(v) => fill(&v[r], img.channels(), ln_t, t, lo, hi),
-        CodeData::U16(v) => fill(&v[r], img.channels(), ln_t, t, lo, hi),
+        CodeData::U8(v) => fill(&v[r], img.channels(), ln_t, (tlo, thi), lo, hi),
+        CodeData::U16(v) => fill(&v[r], img.channels(), ln_t, (tlo, thi), lo, hi),
     }
 }
 
@@ -532,7 +586,7 @@ fn fill<T: Copy + Into<u32>>(
     codes: &[T],
     ch: usize,
     ln_t: f32,
-    t: &Intervals,
+    (tlo, thi): (&[Vec<f32>], &[Vec<f32>]),
     lo: &mut [f32],
     hi: &mut [f32],
 ) {
@@ -543,8 +597,8 @@ fn fill<T: Copy + Into<u32>>(
     {
         for c in 0..ch {
             let z = px[c].into() as usize;
-            l[c] = t.lo[c][z] - ln_t;
-            h[c] = t.hi[c][z] - ln_t;
+            l[c] = tlo[c][z] - ln_t;
+            h[c] = thi[c][z] - ln_t;
         }
     }
 }
@@ -755,7 +809,7 @@ mod tests {
     fn clipped_codes_are_half_open_intervals() {
         let r = Response::linear(8, 1).unwrap();
         let p = DeghostParams::default();
-        let t = intervals(&channel_models(&r, &p).unwrap(), &[1.0], p.k);
+        let t = intervals(&channel_models(&r, &p).unwrap(), &[1.0], p.k, false);
         let (lo, hi) = (&t.lo[0], &t.hi[0]);
         assert_eq!((p.code_range(256)), (26, 229));
         assert!(lo[0] == f32::NEG_INFINITY && hi[0] == hi[25] && hi[0] > lo[26]);

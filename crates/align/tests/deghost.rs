@@ -239,12 +239,18 @@ fn memorial_static_and_with_a_pasted_ghost() {
         return;
     };
     let (w, h) = (stack.width(), stack.height());
+    // As a ghost detector only (codes outside the valid range merely bound the radiance): the
+    // series is static, so every frame should keep nearly everything.
+    let bounds_only = DeghostParams {
+        face_value: false,
+        ..DeghostParams::default()
+    };
     let t = std::time::Instant::now();
-    let g = ghost_masks(&stack, &response, &DeghostParams::default()).unwrap();
+    let g = ghost_masks(&stack, &response, &bounds_only).unwrap();
     let ms = t.elapsed().as_secs_f64() * 1e3;
     let worst = *g.rejected_pixels.iter().max().unwrap() as f64 / (w * h) as f64;
     eprintln!(
-        "memorial (static): {ms:.0} ms, reference {}, noise scale {:?}, rejected {:?} (worst {:.2} %)",
+        "memorial (static, face_value off): {ms:.0} ms, reference {}, noise scale {:?}, rejected {:?} (worst {:.2} %)",
         g.reference,
         g.noise_scale,
         g.rejected_pixels,
@@ -257,8 +263,9 @@ fn memorial_static_and_with_a_pasted_ghost() {
     // there only while those frames were taken). The reference (a long exposure) saw the steps.
     // Measured in the block: (a) against the reference exposure's own estimate f⁻¹(z)/t (the
     // steps are well exposed in it); (b) against the untouched series merged with the same masks,
-    // which isolates what the pasted samples still do (the untouched merge itself differs from
-    // either by up to 0.3 stops here, from the short frames' pedestal codes).
+    // which isolates what the pasted samples still do. Frame 15 (1/1024 s) reads 13–22 there,
+    // the black pedestal, with or without the paste: tested at face value
+    // (`DeghostParams::face_value`) those codes go too.
     for last in [14, 15] {
         let ghosted = paste(&stack, 8..=last, (146, 78), (200, 560), 60);
         let g = ghost_masks(&ghosted, &response, &DeghostParams::default()).unwrap();
@@ -290,20 +297,12 @@ fn memorial_static_and_with_a_pasted_ghost() {
             "memorial, block pasted into frames 8..={last}, |log2| in the block: vs the reference \
              exposure plain median {pm:.3} p95 {p95:.3}, deghosted median {cm:.3} p95 {c95:.3}; \
              deghosted vs untouched with the same masks median {sm:.4} p95 {s95:.4}; masks keep \
-             {:.2} % elsewhere (worst frame)",
+             {:.2} % elsewhere (worst frame: pedestal codes at face value)",
             100.0 * kept(&g, w, away)
         );
         assert!(pm > 3.0, "{pm}");
-        if last == 14 {
-            assert!(cm < 0.1 && c95 < 0.35, "{cm} {c95}");
-            assert!(sm < 1e-3 && s95 < 1e-3, "{sm} {s95}");
-        } else {
-            // Frame 15 (1/1024 s) reads 13–22 everywhere, the black pedestal: below the valid
-            // codes, so deghosting cannot tell steps from window there, but the merge's hat still
-            // weighs those codes 13–22 of 127 and multiplies them by 1024.
-            assert!(cm < 0.15 && c95 < 0.5, "{cm} {c95}");
-            assert!(sm < 0.05, "{sm}");
-        }
+        assert!(cm < 0.1 && c95 < 0.35, "{cm} {c95}");
+        assert!(sm < 1e-3 && s95 < 1e-3, "{sm} {s95}");
     }
 }
 
@@ -407,4 +406,188 @@ fn bad_input_gives_clear_errors() {
         ghost_masks(&m.stack, &m.response, &bad),
         Err(AlignError::Parameter(_))
     ));
+}
+
+#[test]
+fn hand_held_bracket_end_to_end() {
+    // Camera motion and a moving object together: align (MTB, cropped), then deghost, then merge.
+    let camera = Camera::default();
+    let margin = 32;
+    let (bw, bh) = (W + 2 * margin, H + 2 * margin);
+    let scene = Scene::Window.render(bw, bh, 3).unwrap();
+    let times = auto_times(&scene, 7, &camera, &Bracketing::default()).unwrap();
+    let places = [Rect(60, 105, 150, 260), Rect(425, 470, 120, 240)]; // reference-view coordinates
+    let at = [0, 0, 0, 0, 1, 1, 1];
+    // Camera offsets; frame 3, the middle exposure, is the MTB reference.
+    let offsets = [
+        (9, -14),
+        (-21, 5),
+        (30, 17),
+        (0, 0),
+        (-6, -25),
+        (14, 28),
+        (-31, -3),
+    ];
+    let obj = [0.45f32, 0.4, 0.35];
+    let mut truth_big = Vec::new();
+    let frames: Vec<Frame> = (0..7)
+        .map(|i| {
+            let r = places[at[i]];
+            let mut big = scene.clone();
+            for y in r.2 + margin..r.3 + margin {
+                for x in r.0 + margin..r.1 + margin {
+                    let k = (y * bw + x) * 3;
+                    big.data_mut()[k..k + 3].copy_from_slice(&obj);
+                }
+            }
+            let codes = camera.expose(&big, times[i], i as u64).unwrap();
+            truth_big.push(big);
+            let (ox, oy) = offsets[i];
+            Frame {
+                image: common::crop_codes(
+                    &codes,
+                    (margin as i32 + ox) as usize,
+                    (margin as i32 + oy) as usize,
+                    W,
+                    H,
+                ),
+                time: times[i],
+                name: format!("hand-held {i}"),
+            }
+        })
+        .collect();
+    let stack = ExposureStack::new(frames).unwrap();
+    let aligned = hdrkit_align::align(&stack, &hdrkit_align::MtbParams::default()).unwrap();
+    assert_eq!(aligned.shifts, offsets);
+    let response = camera.inverse_response(3).unwrap();
+    let g = ghost_masks(&aligned.stack, &response, &DeghostParams::default()).unwrap();
+    let (w, h) = (aligned.stack.width(), aligned.stack.height());
+    let (x0, y0) = aligned.origin;
+    // The truth the reference saw, in the aligned frame's coordinates.
+    let truth = common::crop_radiance(&truth_big[g.reference], margin + x0, margin + y0, w, h);
+    let plain = merge(&aligned.stack, &response, None);
+    let clean = merge(&aligned.stack, &response, Some(&g.masks));
+    let inside = |x: usize, y: usize| places.iter().any(|r| r.contains(x + x0, y + y0));
+    let near = |x: usize, y: usize| places.iter().any(|r| r.grown(4).contains(x + x0, y + y0));
+    let ratio = |a: &Radiance, i: usize| log_ratio_at(a, &truth, i % w, i / w);
+    let scale = percentile(
+        (0..w * h)
+            .filter(|&i| !near(i % w, i / w))
+            .map(|i| ratio(&plain, i))
+            .collect(),
+        50.0,
+    );
+    let med = |a: &Radiance| {
+        percentile(
+            (0..w * h)
+                .filter(|&i| inside(i % w, i / w))
+                .map(|i| (ratio(a, i) - scale).abs())
+                .collect(),
+            50.0,
+        )
+    };
+    let (pm, cm) = (med(&plain), med(&clean));
+    for (k, r) in places.iter().enumerate() {
+        let v: Vec<f64> = (0..w * h)
+            .filter(|&i| r.contains(i % w + x0, i / w + y0))
+            .map(|i| (ratio(&clean, i) - scale).abs())
+            .collect();
+        let kp: Vec<f64> = g
+            .masks
+            .iter()
+            .map(|m| {
+                (0..w * h)
+                    .filter(|&i| r.contains(i % w + x0, i / w + y0))
+                    .map(|i| m.data()[i] as f64)
+                    .sum::<f64>()
+                    / v.len() as f64
+            })
+            .collect();
+        eprintln!(
+            "place {k}: deghosted median {:.3}, kept per frame {kp:.2?}",
+            percentile(v, 50.0)
+        );
+    }
+    eprintln!(
+        "hand-held: shifts {:?}, {}x{} kept, reference {}; object regions |log2| median plain {pm:.3}, deghosted {cm:.3}; static kept {:.3} %",
+        aligned.shifts,
+        w,
+        h,
+        g.reference,
+        100.0 * kept(&g, w, |x, y| !near(x, y))
+    );
+    assert!(pm > 0.5 && cm < 0.1, "{pm} {cm}");
+    assert!(kept(&g, w, |x, y| !near(x, y)) > 0.999);
+}
+
+/// Per channel scaled by the median ratio, the median and 95th percentile of |log2(map / ref)|
+/// over the pixels where `ok` and both are positive (the figure of
+/// `../shared/peers/memorial_reference.py`).
+fn reference_figure(
+    map: &Radiance,
+    reference: &Radiance,
+    ok: &dyn Fn(usize) -> bool,
+) -> (f64, f64) {
+    let n = map.pixel_count();
+    let mut all = Vec::new();
+    for c in 0..3 {
+        let mut r: Vec<f64> = (0..n)
+            .filter(|&i| ok(i) && reference.data()[i * 3 + c] > 0.0 && map.data()[i * 3 + c] > 0.0)
+            .map(|i| {
+                f64::from(map.data()[i * 3 + c]).log2()
+                    - f64::from(reference.data()[i * 3 + c]).log2()
+            })
+            .collect();
+        let med = percentile(r.clone(), 50.0);
+        r.iter_mut().for_each(|v| *v = (*v - med).abs());
+        all.extend(r);
+    }
+    (percentile(all.clone(), 50.0), percentile(all, 95.0))
+}
+
+#[test]
+fn masks_bring_the_memorial_merge_closer_to_debevecs_map() {
+    // Debevec's full 512 x 768 series (static, film scans) and his own radiance map. Tested at
+    // face value, the short frames' black-pedestal codes (which disagree with the well-exposed
+    // frames by up to several stops, yet carry hat weights up to 26/127) are left out.
+    let Some(dir) = hdrkit_core::testdata::dir("debevec_memorial") else {
+        return;
+    };
+    let list = hdrkit_io::read_exposure_list(&dir.join("exposures.txt")).unwrap();
+    let stack = hdrkit_io::load_stack(&list).unwrap();
+    let reference = hdrkit_io::read_radiance(&dir.join("memorial.hdr")).unwrap();
+    let (response, _) = hdrkit_calibrate::calibrate_debevec(&stack, &Default::default()).unwrap();
+    // Pure blue is the border fill of the scans.
+    let fill: Vec<bool> = (0..stack.width() * stack.height())
+        .map(|i| {
+            stack.frames().iter().any(|f| {
+                (f.image.code(i, 0), f.image.code(i, 1), f.image.code(i, 2)) == (0, 0, 255)
+            })
+        })
+        .collect();
+    let ok = |i: usize| !fill[i];
+    let plain = reference_figure(&merge(&stack, &response, None), &reference, &ok);
+    let mut figures = Vec::new();
+    for face_value in [false, true] {
+        let p = DeghostParams {
+            face_value,
+            ..DeghostParams::default()
+        };
+        let g = ghost_masks(&stack, &response, &p).unwrap();
+        let f = reference_figure(&merge(&stack, &response, Some(&g.masks)), &reference, &ok);
+        eprintln!(
+            "memorial vs Debevec's map, face_value {face_value}: median {:.4} p95 {:.4} (plain merge {:.4} {:.4}); rejected {:?}",
+            f.0, f.1, plain.0, plain.1, g.rejected_pixels
+        );
+        figures.push(f);
+    }
+    // As a pure ghost detector the masks change next to nothing; at face value they halve it.
+    assert!(
+        (figures[0].0 - plain.0).abs() < 0.01,
+        "{figures:?} {plain:?}"
+    );
+    assert!(
+        figures[1].0 < 0.6 * plain.0 && figures[1].1 < 0.5 * plain.1,
+        "{figures:?} {plain:?}"
+    );
 }
