@@ -40,3 +40,40 @@ fn noisy_srgb_stack_recovers_response_and_radiance() {
     );
     assert!(med < 0.03, "median relative radiance error {med}");
 }
+
+/// Debevec at 8, 12 and 16 bits through three response curves (codes of deeper stacks are solved
+/// on 256 levels and interpolated back): within 3 % over normalised codes 0.1..0.9 for sRGB and
+/// gamma 2.2. The filmic S-curve is harder for the smoothness prior (its error peaks in the toe,
+/// near code 80 of 255, and shrinks with larger λ): it is held to 8 % here, and Robertson and
+/// Mitsunaga–Nayar recover it within 1.5 % (their tests).
+#[test]
+fn debevec_recovers_three_curves_at_three_depths() {
+    let truth = Scene::Window.render(320, 240, 3).unwrap();
+    for curve in [Curve::Srgb, Curve::Gamma(2.2), Curve::Filmic(1.6)] {
+        for bits in [8u8, 12, 16] {
+            let camera = Camera {
+                curve: curve.clone(),
+                bits,
+                seed: 5,
+                ..Camera::default()
+            };
+            let times = auto_times(&truth, 12, &camera, &Bracketing::default()).unwrap();
+            let stack = camera.stack(&truth, &times).unwrap();
+            let (response, _) = calibrate_debevec(&stack, &DebevecParams::default()).unwrap();
+            let top = (1usize << bits) - 1;
+            let (lo, hi) = (top / 10, top * 9 / 10);
+            let err =
+                common::response_rel_error(&response, &camera.inverse_response(3).unwrap(), lo, hi);
+            eprintln!(
+                "{} {bits}-bit: max relative error over codes {lo}..={hi}: {err:.4}",
+                curve.name()
+            );
+            let limit = if matches!(curve, Curve::Filmic(_)) {
+                0.08
+            } else {
+                0.03
+            };
+            assert!(err < limit, "{} {bits}-bit: {err}", curve.name());
+        }
+    }
+}
