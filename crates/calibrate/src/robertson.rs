@@ -34,12 +34,12 @@
 //! seed 001 §3.2 advises) are recovered within a few percent. At 16 bits every level is a mean
 //! over few observations, so the table carries per-level noise.
 //!
-//! **Memory**: no matrices and no per-pixel buffers. Per pass the work is fused per row (merge the
-//! row, then add `t_i x_j` to per-level sums), so besides the stack only per-level arrays are held
+//! **Memory**: no matrices. Per pass the work is fused per row (merge the row, then add `t_i x_j`
+//! to per-level sums), so besides the stack only one per-pixel buffer is held — the merge's
+//! denominators `Σ w t²`, which do not change, the size of a radiance map — and per-level arrays
 //! (`levels × channels`: the sums of each rayon work block, the curves, Anderson's few previous
-//! iterates) and row buffers: about 180 bytes per level and channel, 35 MB for a 3-channel 16-bit
-//! calibration (measured with massif), independent of the image size and linear in the number of
-//! levels. **Time**: one pass over the (optionally subsampled, [`Subsample`]) pixels per
+//! iterates): about 180 bytes per level and channel, 35 MB for a 3-channel 16-bit calibration
+//! (measured with massif), linear in the number of levels. **Time**: one pass over the (optionally subsampled, [`Subsample`]) pixels per
 //! iteration.
 
 use crate::error::{CalibrateError, Result};
@@ -295,23 +295,43 @@ pub fn calibrate_robertson(
     let mut changes = vec![];
     let mut converged = false;
     let mut observed_levels = vec![0; ch];
+    // The merge's denominators Σ w·t² do not depend on the curve: the first pass keeps their
+    // inverses (one buffer the size of a radiance map, the used rows only), later passes add up
+    // numerators alone.
+    let row_len = w * ch;
+    let mut inv_den = vec![0f32; rows.len() * row_len];
+    let block_rows = blocks.first().map_or(1, |b| b.len());
     for iter in 0..p.max_iter {
         let first = iter == 0;
         let kernel = RobertsonKernel::new(stack, &response, p.weight, None).map_err(merge_error)?;
         let parts: Vec<Partial> = blocks
             .par_iter()
-            .map(|block| {
+            .zip(inv_den.par_chunks_mut(block_rows * row_len))
+            .map(|(block, inv_den)| {
                 let mut part = Partial::new(copies * levels * ch, if first { ch } else { 0 });
-                let mut acc = vec![[0f32; 2]; w * ch];
-                let mut x = vec![0f32; w * ch];
-                let mut estimated = vec![0f32; if first { w * ch } else { 0 }];
-                let mut alpha = vec![0f32; if first { w * ch } else { 0 }];
-                for &y in block.iter() {
-                    kernel.accumulate_row(y, &mut acc);
+                let mut acc = vec![[0f32; 2]; if first { row_len } else { 0 }];
+                let mut x = vec![0f32; row_len];
+                let mut estimated = vec![0f32; if first { row_len } else { 0 }];
+                let mut alpha = vec![0f32; if first { row_len } else { 0 }];
+                for (&y, inv_den) in block.iter().zip(inv_den.chunks_exact_mut(row_len)) {
                     // x = 0 where no exposure saw the value usably: adding t·0 leaves the sums as
                     // they are, and the counts (first iteration) leave those observations out.
-                    for (x, &[n, d]) in x.iter_mut().zip(acc.iter()) {
-                        *x = n / d.max(f32::MIN_POSITIVE);
+                    if first {
+                        kernel.accumulate_row(y, &mut acc);
+                        for (i, &[_, d]) in inv_den.iter_mut().zip(acc.iter()) {
+                            *i = if d > 0.0 { 1.0 / d } else { 0.0 };
+                        }
+                    } else {
+                        kernel.accumulate_numerator_row(y, &mut x);
+                    }
+                    if first {
+                        for (x, (a, i)) in x.iter_mut().zip(acc.iter().zip(inv_den.iter())) {
+                            *x = a[0] * i;
+                        }
+                    } else {
+                        for (x, i) in x.iter_mut().zip(inv_den.iter()) {
+                            *x *= i;
+                        }
                     }
                     if first {
                         for (e, a) in estimated.iter_mut().zip(acc.iter()) {
@@ -321,7 +341,7 @@ pub fn calibrate_robertson(
                     for (j, (frame, &t)) in stack.frames().iter().zip(&times).enumerate() {
                         scatter(
                             frame.image.data(),
-                            y * w * ch,
+                            y * row_len,
                             &x,
                             t,
                             ch,
@@ -330,7 +350,7 @@ pub fn calibrate_robertson(
                         );
                         if first {
                             // The counts are sums of 1 per observation with an estimate.
-                            let (d, start) = (frame.image.data(), y * w * ch);
+                            let (d, start) = (frame.image.data(), y * row_len);
                             scatter(d, start, &estimated, 1.0, ch, copies, &mut part.counts);
                             // The weight α = w·t²/Σ w·t² of the sample's own term in x.
                             kernel.frame_denominator_row(j, y, &mut alpha);

@@ -258,6 +258,37 @@ impl<'a> RobertsonKernel<'a> {
 }
 
 impl RobertsonKernel<'_> {
+    /// Overwrites `num` (`row_len()` entries) with the numerators `Σ_j w t_j f⁻¹(Z_j)` of row `y`
+    /// only — half the work of [`RobertsonKernel::accumulate_row`], for callers that keep the
+    /// denominators (they do not depend on the response). Panics like `accumulate_row`.
+    pub fn accumulate_numerator_row(&self, y: usize, num: &mut [f32]) {
+        assert_eq!(num.len(), self.row_len(), "accumulator length");
+        num.fill(0.0);
+        let ch = self.stack.channels();
+        for (j, frame) in self.stack.frames().iter().enumerate() {
+            let mask = self.masks.map(|m| m[j].row(y));
+            match (row(&frame.image, y), mask) {
+                (RowRef::U8(r), None) if ch == 3 => {
+                    let luts = &self.frame_u8[j];
+                    let (l0, l1, l2) = (&luts[0], &luts[1], &luts[2]);
+                    for (px, n) in r.chunks_exact(3).zip(num.chunks_exact_mut(3)) {
+                        n[0] += l0[px[0] as usize][0];
+                        n[1] += l1[px[1] as usize][0];
+                        n[2] += l2[px[2] as usize][0];
+                    }
+                }
+                (RowRef::U8(r), _) => {
+                    let luts = &self.frame_u8[j];
+                    add_numerators(r, ch, |c, z: u8| luts[c][z as usize][0], mask, num);
+                }
+                (RowRef::U16(r), _) => {
+                    let (luts, t) = (&self.shared_u16, self.times[j].0);
+                    add_numerators(r, ch, |c, z: u16| luts[c][z as usize][0] * t, mask, num);
+                }
+            }
+        }
+    }
+
     /// Overwrites `out` (`row_len()` entries) with frame `j`'s share of the denominator,
     /// `w(Z_j)·t_j²`, of every value of row `y` (0 where the frame's code does not count or the
     /// frame is masked out there). Divided by the row's denominator from
@@ -323,6 +354,28 @@ fn add_any<T: Code>(
             let p = entry(c, z);
             a[0] += p[0];
             a[1] += p[1];
+        }
+    }
+}
+
+/// `num[k] += entry(c, z)` for any channel count, skipping pixels whose mask value is 0.
+fn add_numerators<T: Code>(
+    codes: &[T],
+    ch: usize,
+    entry: impl Fn(usize, T) -> f32,
+    mask: Option<&[u8]>,
+    num: &mut [f32],
+) {
+    for (p, (px, n)) in codes
+        .chunks_exact(ch)
+        .zip(num.chunks_exact_mut(ch))
+        .enumerate()
+    {
+        if mask.is_some_and(|m| m[p] == 0) {
+            continue;
+        }
+        for (c, (&z, n)) in px.iter().zip(n.iter_mut()).enumerate() {
+            *n += entry(c, z);
         }
     }
 }
@@ -490,5 +543,35 @@ mod tests {
             &no_progress
         )
         .is_err());
+    }
+
+    #[test]
+    fn numerator_rows_match_the_full_rows() {
+        let e: Vec<f64> = (0..12).map(|i| 0.05 * 1.7f64.powi(i)).collect();
+        for bits in [8u8, 16] {
+            let stack = stack_from(&e, &[0.1, 0.4, 1.6, 6.4], bits);
+            let resp = Response::linear(bits, 1).unwrap();
+            let masks: Vec<Image<u8>> = (0..4)
+                .map(|j| Image::from_vec(12, 1, 1, (0..12).map(|p| ((p + j) % 3) as u8).collect()))
+                .collect::<hdrkit_core::Result<_>>()
+                .unwrap();
+            for m in [None, Some(&masks[..])] {
+                let k = RobertsonKernel::new(&stack, &resp, Weight::Robertson, m).unwrap();
+                let (mut acc, mut num) = (vec![[0f32; 2]; 12], vec![0f32; 12]);
+                k.accumulate_row(0, &mut acc);
+                k.accumulate_numerator_row(0, &mut num);
+                let d: f32 = (0..4)
+                    .map(|j| {
+                        let mut o = vec![0f32; 12];
+                        k.frame_denominator_row(j, 0, &mut o);
+                        o[5]
+                    })
+                    .sum();
+                assert!((d - acc[5][1]).abs() <= 1e-6 * d.max(1.0), "{bits} bits");
+                for (a, n) in acc.iter().zip(&num) {
+                    assert!((a[0] - n).abs() <= 1e-6 * n.abs().max(1.0), "{bits} bits");
+                }
+            }
+        }
     }
 }
