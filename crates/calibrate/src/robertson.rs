@@ -48,8 +48,9 @@ use hdrkit_merge::robertson::RobertsonKernel;
 use hdrkit_merge::MergeError;
 use rayon::prelude::*;
 
-/// When the iteration stops (besides `max_iter`). Both measure the change between the curves of
-/// two consecutive iterations (each normalised to `f⁻¹(levels/2) = 1`) over the **observed** code
+/// When the iteration stops (besides `max_iter`). Both measure the change a pass makes to the
+/// curve it started from (both normalised to `f⁻¹(levels/2) = 1`; with Anderson acceleration the
+/// start is the mixed curve, so this is the fixed-point residual) over the **observed** code
 /// levels only; filled levels follow from those.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum Convergence {
