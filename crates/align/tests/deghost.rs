@@ -57,8 +57,11 @@ struct Moving {
 /// 7 exposures of the window scene; a light grey object (a lit figure, radiance ≈ 0.4, 2–6 ×
 /// the wall) stands at `places[0]` in the three shortest frames, at `places[1]` in the middle one
 /// and at `places[2]` in the three longest.
-fn moving_stack() -> Moving {
-    let camera = Camera::default();
+fn moving_stack(bits: u8) -> Moving {
+    let camera = Camera {
+        bits,
+        ..Camera::default()
+    };
     let scene = Scene::Window.render(W, H, 3).unwrap();
     let times = auto_times(&scene, 7, &camera, &Bracketing::default()).unwrap();
     let places = vec![
@@ -134,7 +137,14 @@ fn kept(g: &GhostMasks, w: usize, keep: impl Fn(usize, usize) -> bool) -> f64 {
 
 #[test]
 fn deghosted_merge_shows_the_reference_view() {
-    let m = moving_stack();
+    for bits in [8, 12] {
+        deghosted_merge_at(bits);
+    }
+}
+
+fn deghosted_merge_at(bits: u8) {
+    eprintln!("{bits}-bit codes:");
+    let m = moving_stack(bits);
     let g = ghost_masks(&m.stack, &m.response, &DeghostParams::default()).unwrap();
     assert_eq!(g.reference, 4, "the best exposed frame on average");
     assert_eq!(
@@ -351,7 +361,7 @@ fn log_ratio_at(a: &Radiance, b: &Radiance, x: usize, y: usize) -> f64 {
 
 #[test]
 fn bad_input_gives_clear_errors() {
-    let m = moving_stack();
+    let m = moving_stack(8);
     // A two-channel response for RGB frames.
     let two = Response::new(
         8,

@@ -261,14 +261,19 @@ fn memorial_timing() {
     let Some(stack) = memorial() else { return };
     let params = MtbParams::default();
     let _ = estimate_shifts(&stack, &params).unwrap();
-    let runs = 5;
-    let t = std::time::Instant::now();
+    let runs = 10;
+    let mut best = f64::INFINITY;
+    let mut total = 0.0;
     for _ in 0..runs {
+        let t = std::time::Instant::now();
         std::hint::black_box(estimate_shifts(&stack, &params).unwrap());
+        let ms = t.elapsed().as_secs_f64() * 1e3;
+        best = best.min(ms);
+        total += ms;
     }
-    let ms = t.elapsed().as_secs_f64() * 1e3 / runs as f64;
+    let ms = total / runs as f64;
     eprintln!(
-        "MTB on memorial (16 x 484x714): {ms:.1} ms per stack, {:.2} ms per frame, {} threads",
+        "MTB on memorial (16 x 484x714): {ms:.1} ms per stack (best {best:.1}), {:.2} ms per frame, {} threads",
         ms / 16.0,
         rayon::current_num_threads()
     );
