@@ -52,8 +52,9 @@ pub struct DeghostParams {
     /// Lowest valid code as a fraction of the top code: below it a sample counts as clipped low
     /// and only bounds the radiance from above (`⌈0.1 · 255⌉ = 26` at 8 bits). Default 0.1, HDR
     /// Toolbox's `BuildHDR` limit for badly exposed pixels: real cameras have a black pedestal
-    /// (codes 13–20 in Debevec's memorial PNGs) where a calibrated response is meaningless; at
-    /// 0.03 the memorial's dark frames lose up to 64 % of their pixels to false ghosts.
+    /// (codes 13–20 in Debevec's memorial PNGs) where a calibrated response is meaningless;
+    /// judged as valid at 0.03, those codes cost the static memorial series up to 64 % of a
+    /// frame's pixels in false ghosts (0.7 % at 0.1, with `face_value` off).
     pub valid_low: f64,
     /// Highest valid code as a fraction of the top code: above it a sample counts as clipped
     /// high and only bounds the radiance from below (`⌊0.9 · 255⌋ = 229` at 8 bits). Default 0.9
@@ -89,13 +90,18 @@ pub struct DeghostParams {
     /// in time (the 90th percentile of `|Δ ln E| / √(σ₁² + σ₂²)` over 1.645, at least 1). Default
     /// true: real data is noisier than the model at low codes and a calibrated response is off
     /// by more than 5 % in places; on Debevec's memorial series with hdrkit's own calibration the
-    /// factors are about 1.4–1.6, on the virtual camera 1.
+    /// factors are 1.06, 1.30 and 1.47 (R, G, B), on the virtual camera 1.
     pub fit_noise: bool,
     /// Whether a code outside the valid range (other than 0 and the top code) is tested at face
     /// value, as a merge will use it: its point estimate within `k·s·σ_code` codes (see the
     /// module documentation). Default true. Off, such a code only bounds the radiance (`≤` or
     /// `≥` the nearest valid code), which is all it tells — but a merge still weighs it by its
-    /// hat weight and takes its face value.
+    /// hat weight and takes its face value: a bright object at code 8 of a short exposure in
+    /// front of a shelf the reference sees at code 50 then still moves the merge by half a stop.
+    /// On, the masks also drop samples that are not ghosts but whose face value is wrong, such as
+    /// black-pedestal codes: on Debevec's static memorial series up to 69 % of a short frame's
+    /// pixels, which brings the masked merge twice as close to Debevec's own radiance map
+    /// (median |log2| 0.087 against 0.172 for the plain merge).
     pub face_value: bool,
 }
 
@@ -161,7 +167,8 @@ impl DeghostParams {
 #[derive(Clone, Debug, PartialEq)]
 pub struct GhostMasks {
     /// One mask per frame (stack order), one channel, the stack's size: 1 = use this frame's
-    /// sample at this pixel, 0 = leave it out (a ghost). The reference frame's mask is all ones.
+    /// sample at this pixel, 0 = leave it out (a ghost, or with [`DeghostParams::face_value`] a
+    /// code whose face value contradicts the judge). The reference frame's mask is all ones.
     pub masks: Vec<Image<u8>>,
     /// The reference frame (stack order).
     pub reference: usize,

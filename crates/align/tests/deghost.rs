@@ -396,6 +396,13 @@ fn bad_input_gives_clear_errors() {
     let grey = ExposureStack::new(grey).unwrap();
     let e = ghost_masks(&grey, &m.response, &DeghostParams::default()).unwrap_err();
     assert!(e.to_string().contains("3 channels"), "{e}");
+    // … while a one-channel response works on them (the green channel saw the object too).
+    let g = ghost_masks(&grey, &one, &DeghostParams::default()).unwrap();
+    assert!(
+        g.rejected_pixels.iter().sum::<usize>() > 10_000,
+        "{:?}",
+        g.rejected_pixels
+    );
     // A response that is zero over the valid codes.
     let zero = Response::new(8, vec![vec![0.0; 256]; 3]).unwrap();
     assert!(ghost_masks(&m.stack, &zero, &DeghostParams::default()).is_err());
