@@ -42,10 +42,7 @@ fn noisy_srgb_stack_recovers_response_and_radiance() {
 }
 
 /// Debevec at 8, 12 and 16 bits through three response curves (codes of deeper stacks are solved
-/// on 256 levels and interpolated back): within 3 % over normalised codes 0.1..0.9 for sRGB and
-/// gamma 2.2. The filmic S-curve is harder for the smoothness prior (its error peaks in the toe,
-/// near code 80 of 255, and shrinks with larger λ): it is held to 8 % here, and Robertson and
-/// Mitsunaga–Nayar recover it within 1.5 % (their tests).
+/// on 256 levels and interpolated back): within 3 % over normalised codes 0.1..0.9.
 #[test]
 fn debevec_recovers_three_curves_at_three_depths() {
     let truth = Scene::Window.render(320, 240, 3).unwrap();
