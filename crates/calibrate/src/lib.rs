@@ -15,4 +15,5 @@ pub mod sampling;
 pub use debevec::{calibrate_debevec, DebevecParams, DebevecReport};
 pub use error::{CalibrateError, Result};
 pub use mitsunaga::{calibrate_mitsunaga, MitsunagaParams, MitsunagaReport};
+pub use robertson::{calibrate_robertson, RobertsonParams, RobertsonReport};
 pub use sampling::{observe, select_samples, select_samples_with, Exclusion, Samples, Sampling};

@@ -21,3 +21,4 @@ pub use debevec::{merge_debevec, merge_debevec_masked, MergeParams, MergeReport}
 pub use error::{MergeError, Result};
 pub use fallback::clipping_mask;
 pub use noise::{merge_noise_optimal, NoiseMerge, NoiseMergeParams, NoiseModel, NoiseSource};
+pub use robertson::{merge_robertson, merge_robertson_masked, RobertsonMergeParams};
