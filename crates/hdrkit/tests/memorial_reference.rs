@@ -4,24 +4,30 @@
 mod common;
 
 use hdrkit::calibrate::{calibrate_debevec, DebevecParams};
-use hdrkit::core::testdata;
+use hdrkit::core::{testdata, ExposureStack, Radiance, Response};
 use hdrkit::merge::{merge_debevec, MergeParams};
 
 /// OpenCV 5.1's CalibrateDebevec + MergeDebevec on the same 16 files, measured with
 /// `python3 ../shared/peers/memorial_reference.py` (median |log2| = 0.18640661).
 const OPENCV_FIGURE: f64 = 0.1864;
 
-#[test]
-fn our_pipeline_is_no_worse_than_opencv_on_memorial() {
-    let Some(dir) = testdata::dir("debevec_memorial") else {
-        return;
-    };
+/// The 16 exposures, Debevec's map (decoded as the peer script decodes it, so the figures are the
+/// script's) and hdrkit's default calibration; `None` when the data is absent.
+fn memorial() -> Option<(ExposureStack, Radiance, Response)> {
+    let dir = testdata::dir("debevec_memorial")?;
     let list = hdrkit::io::read_exposure_list(&dir.join("exposures.txt")).unwrap();
     let stack = hdrkit::io::load_stack(&list).unwrap();
-    // Decoded as the peer script decodes it, so the figure is the script's.
     let reference =
         common::rgbe_centred(&hdrkit::io::read_radiance(&dir.join("memorial.hdr")).unwrap());
     let (response, _) = calibrate_debevec(&stack, &DebevecParams::default()).unwrap();
+    Some((stack, reference, response))
+}
+
+#[test]
+fn our_pipeline_is_no_worse_than_opencv_on_memorial() {
+    let Some((stack, reference, response)) = memorial() else {
+        return;
+    };
     let (map, _) = merge_debevec(
         &stack,
         &response,
@@ -40,19 +46,13 @@ fn our_pipeline_is_no_worse_than_opencv_on_memorial() {
 /// The linear-domain merges on the same calibration: far below OpenCV's figure.
 #[test]
 fn linear_merges_beat_opencv_by_far_on_memorial() {
-    let Some(dir) = testdata::dir("debevec_memorial") else {
+    let Some((stack, reference, response)) = memorial() else {
         return;
     };
-    let list = hdrkit::io::read_exposure_list(&dir.join("exposures.txt")).unwrap();
-    let stack = hdrkit::io::load_stack(&list).unwrap();
-    let reference =
-        common::rgbe_centred(&hdrkit::io::read_radiance(&dir.join("memorial.hdr")).unwrap());
-    let (response, _) = calibrate_debevec(&stack, &DebevecParams::default()).unwrap();
     let none = &hdrkit::core::no_progress;
-    let robertson =
-        hdrkit::merge::robertson::merge_robertson(&stack, &response, &Default::default(), none)
-            .unwrap()
-            .0;
+    let robertson = hdrkit::merge::merge_robertson(&stack, &response, &Default::default(), none)
+        .unwrap()
+        .0;
     let noise =
         hdrkit::merge::merge_noise_optimal(&stack, &response, &Default::default(), None, none)
             .unwrap()
