@@ -5,9 +5,8 @@ use crate::error::Result;
 use crate::fallback::Fallback;
 use crate::fastexp;
 use crate::lut::{row, Code, Pair, RowRef, Tables};
+use crate::rows::merge_rows;
 use hdrkit_core::{CodeData, ExposureStack, Image, Radiance, Response, Weight};
-use rayon::prelude::*;
-use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Parameters of [`merge_debevec`].
 #[derive(Clone, Debug, PartialEq, Default)]
@@ -83,57 +82,40 @@ pub fn merge_debevec_masked(
     let shared_u16 = if any_u16 { tables.shared_u16() } else { vec![] };
     let fallback = Fallback::new(stack, &tables.lin);
 
-    let mut out = Image::<f32>::new(w, h, ch);
-    let done = AtomicU64::new(0);
     let row_len = w * ch;
-    let counts: (usize, usize) = out
-        .data_mut()
-        .par_chunks_mut(row_len)
-        .enumerate()
-        .map_init(
-            || {
-                (
-                    vec![[0f32; 2]; row_len],
-                    vec![[0f32; 2]; if masks.is_some() { row_len } else { 0 }],
-                )
-            },
-            |(acc, frame_acc), (y, out_row)| {
-                acc.fill([0.0, 0.0]);
-                for (j, frame) in stack.frames().iter().enumerate() {
-                    // With a mask, the frame is accumulated alone first and added where allowed.
-                    let target: &mut [Pair] = if masks.is_some() {
-                        frame_acc.fill([0.0, 0.0]);
-                        frame_acc
-                    } else {
-                        acc
-                    };
-                    match (row(&frame.image, y), params.shared_weight && ch > 1) {
-                        (RowRef::U8(r), false) => add_u8(r, ch, &frame_u8[j], target),
-                        (RowRef::U16(r), false) => add_u16(r, ch, &shared_u16, ln_t[j], target),
-                        (RowRef::U8(r), true) => add_shared_weight(r, ch, &tables, ln_t[j], target),
-                        (RowRef::U16(r), true) => {
-                            add_shared_weight(r, ch, &tables, ln_t[j], target)
-                        }
-                    }
-                    if let Some(m) = masks {
-                        add_where_allowed(acc, frame_acc, m[j].row(y), ch);
-                    }
-                }
-                let c = finish_row(out_row, acc, ch, y, &fallback);
-                let d = done.fetch_add(1, Ordering::Relaxed) + 1;
-                if d % 64 == 0 || d == h as u64 {
-                    progress(d, h as u64);
-                }
-                c
-            },
+    let init = || {
+        (
+            vec![[0f32; 2]; row_len],
+            vec![[0f32; 2]; if masks.is_some() { row_len } else { 0 }],
         )
-        .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
-    let report = MergeReport {
-        pixels: w * h,
-        clipped_high: counts.0,
-        clipped_low: counts.1,
     };
-    Ok((out, report))
+    Ok(merge_rows(
+        (w, h, ch),
+        progress,
+        init,
+        |(acc, frame_acc), y, out_row| {
+            acc.fill([0.0, 0.0]);
+            for (j, frame) in stack.frames().iter().enumerate() {
+                // With a mask, the frame is accumulated alone first and added where allowed.
+                let target: &mut [Pair] = if masks.is_some() {
+                    frame_acc.fill([0.0, 0.0]);
+                    frame_acc
+                } else {
+                    acc
+                };
+                match (row(&frame.image, y), params.shared_weight && ch > 1) {
+                    (RowRef::U8(r), false) => add_u8(r, ch, &frame_u8[j], target),
+                    (RowRef::U16(r), false) => add_u16(r, ch, &shared_u16, ln_t[j], target),
+                    (RowRef::U8(r), true) => add_shared_weight(r, ch, &tables, ln_t[j], target),
+                    (RowRef::U16(r), true) => add_shared_weight(r, ch, &tables, ln_t[j], target),
+                }
+                if let Some(m) = masks {
+                    add_where_allowed(acc, frame_acc, m[j].row(y), ch);
+                }
+            }
+            finish_row(out_row, acc, ch, y, &fallback)
+        },
+    ))
 }
 
 /// `acc += frame_acc` at the pixels whose mask value is non-zero.

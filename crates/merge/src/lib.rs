@@ -16,6 +16,7 @@ mod fastexp;
 mod lut;
 mod noise;
 pub mod robertson;
+mod rows;
 
 pub use debevec::{merge_debevec, merge_debevec_masked, MergeParams, MergeReport};
 pub use error::{MergeError, Result};

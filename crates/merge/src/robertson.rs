@@ -20,10 +20,9 @@ use crate::debevec::check_masks;
 use crate::error::Result;
 use crate::fallback::Fallback;
 use crate::lut::{row, Code, RowRef};
+use crate::rows::merge_rows;
 use crate::MergeReport;
 use hdrkit_core::{CodeData, ExposureStack, Image, Radiance, Response, Weight};
-use rayon::prelude::*;
-use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Parameters of [`merge_robertson`].
 #[derive(Clone, Debug, PartialEq)]
@@ -66,37 +65,19 @@ pub fn merge_robertson_masked(
     let kernel = RobertsonKernel::new(stack, response, params.weight, masks)?;
     let (w, h, ch) = (stack.width(), stack.height(), stack.channels());
     let fallback = Fallback::new(stack, &kernel.lin);
-    let mut out = Image::<f32>::new(w, h, ch);
-    let done = AtomicU64::new(0);
     let row_len = w * ch;
-    let counts: (usize, usize) = out
-        .data_mut()
-        .par_chunks_mut(row_len)
-        .enumerate()
-        .map_init(
-            || vec![[0f32; 2]; row_len],
-            |acc, (y, out_row)| {
-                kernel.accumulate_row(y, acc);
-                // Branch-free division first (it vectorises); where the denominator is 0 the
-                // numerator is 0 too, so this writes 0 there until the fallback replaces it.
-                for (o, &[n, d]) in out_row.iter_mut().zip(acc.iter()) {
-                    *o = n / d.max(f32::MIN_POSITIVE);
-                }
-                let c = fallback.apply(out_row, |k| acc[k][1] > 0.0, ch, y);
-                let d = done.fetch_add(1, Ordering::Relaxed) + 1;
-                if d % 64 == 0 || d == h as u64 {
-                    progress(d, h as u64);
-                }
-                c
-            },
-        )
-        .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
-    Ok((
-        out,
-        MergeReport {
-            pixels: w * h,
-            clipped_high: counts.0,
-            clipped_low: counts.1,
+    Ok(merge_rows(
+        (w, h, ch),
+        progress,
+        || vec![[0f32; 2]; row_len],
+        |acc, y, out_row| {
+            kernel.accumulate_row(y, acc);
+            // Branch-free division first (it vectorises); where the denominator is 0 the
+            // numerator is 0 too, so this writes 0 there until the fallback replaces it.
+            for (o, &[n, d]) in out_row.iter_mut().zip(acc.iter()) {
+                *o = n / d.max(f32::MIN_POSITIVE);
+            }
+            fallback.apply(out_row, |k| acc[k][1] > 0.0, ch, y)
         },
     ))
 }
