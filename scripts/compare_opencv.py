@@ -70,10 +70,10 @@ def main():
                            '--repeat', str(a.repeat), '--out', resp])
         cv_merge = run_json([sys.executable, PEER, 'merge-debevec', '--exposures', ex, '--threads', t,
                              '--repeat', str(a.repeat), '--response', resp])
-        ours_cal = hdrkit_median(hk + ['calibrate', '--sampling', 'grid', '--samples', '70', '--weight', 'triangle',
+        ours_cal = hdrkit_median(hk + ['calibrate', '--method', 'debevec', '--sampling', 'grid', '--samples', '70', '--lambda', '10', '--weight', 'triangle',
                                        '--exposures', ex, '-o', os.path.join(tmp, 'ours.csv')], 'calibrate', a.repeat)
         # In-process repeats (median after the first), as the peer script times OpenCV.
-        ours_merge = hdrkit_median(hk + ['merge', '--repeat', str(a.repeat + 1), '--response', resp, '--weight',
+        ours_merge = hdrkit_median(hk + ['merge', '--method', 'debevec', '--repeat', str(a.repeat + 1), '--response', resp, '--weight',
                                          'triangle', '--exposures', ex, '-o', os.path.join(tmp, 'ours.pfm')],
                                    'merge', 3)
     result = {
