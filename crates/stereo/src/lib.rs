@@ -1,0 +1,26 @@
+//! Stereoscopic HDR video from two LDR cameras (seed 002, chapter 3).
+//!
+//! Building blocks shared by the spatial mode (one camera short, the other long: disparity) and
+//! the temporal mode (each camera alternating exposures: motion):
+//! - [`CodeLut`]: re-exposure of codes to another exposure time through a linear or non-linear
+//!   response (§3.3, Eq. 3.2–3.3), and the 8-bit images the matchers compare.
+//! - [`Regions`]: a partition into blocks or segments, as runs of pixels, with adjacency.
+//! - [`classify`]: the three region classes of §3.4.3.
+//! - [`match_regions`]: winner-takes-all offset search with SAD (Eq. 3.4/3.6) or NCC.
+//! - [`HatMerge`]: the hat-weighted merge of aligned frames (§3.6, Eq. 3.8–3.9).
+#![warn(missing_docs)]
+#![forbid(unsafe_code)]
+
+pub mod classify;
+mod error;
+pub mod lut;
+pub mod matching;
+pub mod merge;
+pub mod regions;
+
+pub use classify::{classify, ClipRule, Exposure, RegionClass};
+pub use error::{Result, StereoError};
+pub use lut::CodeLut;
+pub use matching::{match_regions, Cost, Match, Search};
+pub use merge::HatMerge;
+pub use regions::{Regions, Run};

@@ -1,0 +1,280 @@
+//! Region matching by winner-takes-all search (seed 002 §3.4.1–3.4.2, Eq. 3.4–3.6): for every
+//! region of the current image, the offset into the other image with the lowest cost.
+//!
+//! This is the reference implementation: per region, per candidate offset, the cost is summed
+//! over the region's runs (contiguous bytes, which the compiler vectorises). Pixels whose
+//! offset position falls outside the other image are left out and the cost is the mean over
+//! the rest, so border regions do not favour offsets that leave the image.
+
+use crate::error::{Result, StereoError};
+use crate::regions::Regions;
+use hdrkit_core::Image;
+use rayon::prelude::*;
+
+/// The offsets searched: the other image is read at (x + dx, y + dy).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Search {
+    /// Horizontal offsets, inclusive (the seed: −50..=0 from one view, 0..=50 from the other).
+    pub dx: (i32, i32),
+    /// Vertical offsets, inclusive (the seed's vertical tolerance: −2..=2).
+    pub dy: (i32, i32),
+}
+
+impl Search {
+    fn validate(&self) -> Result<()> {
+        if self.dx.0 > self.dx.1 || self.dy.0 > self.dy.1 {
+            return Err(StereoError::Parameter(format!(
+                "empty search range dx {}..={}, dy {}..={}",
+                self.dx.0, self.dx.1, self.dy.0, self.dy.1
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// The similarity measure.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Cost {
+    /// Sum of absolute differences over the region's pixels and channels (Eq. 3.4), as a mean.
+    #[default]
+    Sad,
+    /// Normalised cross-correlation; cost 1 − NCC, so 0 is a perfect match. Invariant to gain and
+    /// offset, so it matches differently exposed images without re-exposure, at a higher cost.
+    Ncc,
+}
+
+/// The winning offset of one region.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Match {
+    /// Horizontal offset.
+    pub dx: i32,
+    /// Vertical offset.
+    pub dy: i32,
+    /// Its cost (mean absolute difference for SAD, 1 − NCC for NCC).
+    pub cost: f32,
+}
+
+/// Finds the best offset of every region with `select[s]` true (all regions when `select` is
+/// `None`); the others get `None`. Ties go to the smaller |dx| + |dy|. A candidate that keeps
+/// less than half of the region inside the other image is skipped.
+pub fn match_regions(
+    regions: &Regions,
+    current: &Image<u8>,
+    other: &Image<u8>,
+    search: &Search,
+    cost: Cost,
+    select: Option<&[bool]>,
+) -> Result<Vec<Option<Match>>> {
+    search.validate()?;
+    let (w, h) = (regions.width(), regions.height());
+    for (name, img) in [("current image", current), ("other image", other)] {
+        if img.width() != w || img.height() != h {
+            return Err(StereoError::Mismatch(format!(
+                "{name} is {}x{}, the regions {w}x{h}",
+                img.width(),
+                img.height()
+            )));
+        }
+    }
+    if current.channels() != other.channels() {
+        return Err(StereoError::Mismatch(format!(
+            "images with {} and {} channels cannot be matched",
+            current.channels(),
+            other.channels()
+        )));
+    }
+    if let Some(sel) = select {
+        if sel.len() != regions.count() {
+            return Err(StereoError::Mismatch(format!(
+                "{} selection flags for {} regions",
+                sel.len(),
+                regions.count()
+            )));
+        }
+    }
+    Ok((0..regions.count())
+        .into_par_iter()
+        .map(|s| {
+            if select.is_some_and(|sel| !sel[s]) {
+                return None;
+            }
+            best_offset(regions, s, current, other, search, cost)
+        })
+        .collect())
+}
+
+fn best_offset(
+    regions: &Regions,
+    s: usize,
+    current: &Image<u8>,
+    other: &Image<u8>,
+    search: &Search,
+    cost: Cost,
+) -> Option<Match> {
+    let mut best: Option<Match> = None;
+    let need = regions.size(s).div_ceil(2);
+    for dy in search.dy.0..=search.dy.1 {
+        for dx in search.dx.0..=search.dx.1 {
+            let Some(c) = region_cost(regions, s, current, other, dx, dy, cost, need) else {
+                continue;
+            };
+            let better = match best {
+                None => true,
+                Some(b) => {
+                    c < b.cost || (c == b.cost && dx.abs() + dy.abs() < b.dx.abs() + b.dy.abs())
+                }
+            };
+            if better {
+                best = Some(Match { dx, dy, cost: c });
+            }
+        }
+    }
+    best
+}
+
+/// The cost of region `s` at offset (dx, dy), or `None` when fewer than `need` pixels overlap.
+#[allow(clippy::too_many_arguments)]
+fn region_cost(
+    regions: &Regions,
+    s: usize,
+    current: &Image<u8>,
+    other: &Image<u8>,
+    dx: i32,
+    dy: i32,
+    cost: Cost,
+    need: usize,
+) -> Option<f32> {
+    let (w, h) = (regions.width() as i64, regions.height() as i64);
+    let ch = current.channels();
+    let mut n = 0usize;
+    let mut sad = 0u64;
+    let (mut sa, mut sb, mut saa, mut sbb, mut sab) = (0u64, 0u64, 0u64, 0u64, 0u64);
+    for run in regions.runs(s) {
+        let yo = run.y as i64 + dy as i64;
+        if yo < 0 || yo >= h {
+            continue;
+        }
+        let xa = (run.x0 as i64).max(-(dx as i64));
+        let xb = (run.x1 as i64).min(w - dx as i64);
+        if xa >= xb {
+            continue;
+        }
+        let a = &current.row(run.y as usize)[xa as usize * ch..xb as usize * ch];
+        let b =
+            &other.row(yo as usize)[(xa + dx as i64) as usize * ch..(xb + dx as i64) as usize * ch];
+        n += (xb - xa) as usize;
+        match cost {
+            Cost::Sad => {
+                sad += a
+                    .iter()
+                    .zip(b)
+                    .map(|(&p, &q)| p.abs_diff(q) as u32)
+                    .sum::<u32>() as u64;
+            }
+            Cost::Ncc => {
+                for (&p, &q) in a.iter().zip(b) {
+                    let (p, q) = (p as u64, q as u64);
+                    sa += p;
+                    sb += q;
+                    saa += p * p;
+                    sbb += q * q;
+                    sab += p * q;
+                }
+            }
+        }
+    }
+    if n < need || n == 0 {
+        return None;
+    }
+    let values = (n * ch) as f64;
+    Some(match cost {
+        Cost::Sad => (sad as f64 / values) as f32,
+        Cost::Ncc => {
+            let (ma, mb) = (sa as f64 / values, sb as f64 / values);
+            let va = saa as f64 / values - ma * ma;
+            let vb = sbb as f64 / values - mb * mb;
+            let cov = sab as f64 / values - ma * mb;
+            // A flat region correlates with nothing: the worst cost, so texture decides.
+            let denom = (va * vb).sqrt();
+            if denom < 1e-6 {
+                1.0
+            } else {
+                (1.0 - cov / denom) as f32
+            }
+        }
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A textured 8-bit image: a hash of the coordinates.
+    fn texture(w: usize, h: usize, ch: usize) -> Image<u8> {
+        let data = (0..w * h * ch)
+            .map(|i| ((i as u32).wrapping_mul(2654435761) >> 24) as u8)
+            .collect();
+        Image::from_vec(w, h, ch, data).unwrap()
+    }
+
+    /// `img` moved by (sx, sy): out(x, y) = img(x − sx, y − sy), edges repeated.
+    fn shifted(img: &Image<u8>, sx: i32, sy: i32) -> Image<u8> {
+        let (w, h, ch) = (img.width(), img.height(), img.channels());
+        let mut out = Image::new(w, h, ch);
+        for y in 0..h {
+            for x in 0..w {
+                let xs = (x as i32 - sx).clamp(0, w as i32 - 1) as usize;
+                let ys = (y as i32 - sy).clamp(0, h as i32 - 1) as usize;
+                for c in 0..ch {
+                    out.data_mut()[(y * w + x) * ch + c] = img.data()[(ys * w + xs) * ch + c];
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn finds_a_known_shift_with_both_costs() {
+        let left = texture(64, 32, 3);
+        let right = shifted(&left, -7, 1);
+        let regions = Regions::grid(64, 32, 8).unwrap();
+        let search = Search {
+            dx: (-12, 0),
+            dy: (-2, 2),
+        };
+        for cost in [Cost::Sad, Cost::Ncc] {
+            let m = match_regions(&regions, &left, &right, &search, cost, None).unwrap();
+            // Blocks whose shifted copy stays inside the image see the exact shift.
+            for (s, m) in m.iter().enumerate() {
+                let m = m.unwrap();
+                if s % 8 > 0 && s / 8 < 3 {
+                    assert_eq!((m.dx, m.dy), (-7, 1), "{cost:?} block {s}");
+                    assert!(m.cost.abs() < 1e-6);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn ncc_matches_across_a_gain_that_defeats_sad() {
+        let left = texture(48, 16, 1);
+        let dark =
+            Image::from_vec(48, 16, 1, left.data().iter().map(|&v| v / 4).collect()).unwrap();
+        let right = shifted(&dark, -5, 0);
+        let regions = Regions::grid(48, 16, 8).unwrap();
+        let search = Search {
+            dx: (-8, 0),
+            dy: (0, 0),
+        };
+        let ncc = match_regions(&regions, &left, &right, &search, Cost::Ncc, None).unwrap();
+        assert!(ncc.iter().skip(1).take(4).all(|m| m.unwrap().dx == -5));
+        let sel: Vec<bool> = (0..regions.count()).map(|s| s == 2).collect();
+        let only = match_regions(&regions, &left, &right, &search, Cost::Sad, Some(&sel)).unwrap();
+        assert!(only[0].is_none() && only[2].is_some());
+        let bad = Search {
+            dx: (1, 0),
+            dy: (0, 0),
+        };
+        assert!(match_regions(&regions, &left, &right, &bad, Cost::Sad, None).is_err());
+    }
+}
