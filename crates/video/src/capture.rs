@@ -25,6 +25,7 @@ use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 
 use crate::error::{Result, VideoError};
+use crate::scene::{LayeredScene, View, ViewTruth};
 
 /// One captured frame.
 #[derive(Clone, Debug, PartialEq)]
@@ -119,22 +120,42 @@ impl Timing {
     }
 }
 
-/// A virtual camera: the `hdrkit-simulate` sensor model looking at a radiance map, on a
-/// simulated clock.
+/// What a [`VirtualCamera`] looks at.
+#[derive(Clone, Debug)]
+pub enum SceneKind {
+    /// A radiance map, shifted circularly (see [`VirtualCamera::new`]).
+    Shifted(Arc<Radiance>),
+    /// One view of a layered stereo scene, rendered at the exposure start time (see
+    /// [`VirtualCamera::stereo`]).
+    Layered {
+        /// The scene.
+        scene: Arc<LayeredScene>,
+        /// The view the camera renders.
+        view: View,
+    },
+}
+
+/// A virtual camera: the `hdrkit-simulate` sensor model looking at a scene, on a simulated
+/// clock.
 ///
-/// The view is the radiance map shifted circularly to the right by `shift + pan·t` pixels
-/// (rounded) at the exposure start `t`: `shift` is the viewpoint (two cameras with shifts differing
-/// by `d` see the scene with a known disparity of `d` pixels) and `pan` a horizontal motion in
-/// pixels per second (a moving scene).
+/// Two kinds of scene ([`SceneKind`]):
+///
+/// - a radiance map ([`VirtualCamera::new`]): the view is the map shifted circularly to the right
+///   by `shift + pan·t` pixels (rounded) at the exposure start `t`: `shift` is the viewpoint (two
+///   cameras with shifts differing by `d` see the scene with a known disparity of `d` pixels) and
+///   `pan` a horizontal motion in pixels per second (a moving scene);
+/// - one view of a [`LayeredScene`] ([`VirtualCamera::stereo`]), rendered at the exposure start
+///   `t`, so moving layers move between frames; the truth of a captured frame is
+///   [`VirtualCamera::truth`] at its start time. `shift` and `pan` are ignored.
 #[derive(Debug)]
 pub struct VirtualCamera {
     id: u32,
     camera: Camera,
-    scene: Arc<Radiance>,
+    scene: SceneKind,
     timing: Timing,
-    /// Viewpoint shift, pixels.
+    /// Viewpoint shift, pixels (radiance-map scenes only).
     pub shift: f64,
-    /// Scene motion, pixels per second.
+    /// Scene motion, pixels per second (radiance-map scenes only).
     pub pan: f64,
     clock: f64,
     rng: Pcg64Mcg,
@@ -143,6 +164,22 @@ pub struct VirtualCamera {
 impl VirtualCamera {
     /// A virtual camera with id `id`, sensor `camera`, looking at `scene` with the given timing.
     pub fn new(id: u32, camera: Camera, scene: Arc<Radiance>, timing: Timing) -> Result<Self> {
+        Self::with_scene(id, camera, SceneKind::Shifted(scene), timing)
+    }
+
+    /// A virtual camera with id `id` and sensor `camera` looking at `scene` from `view`.
+    pub fn stereo(
+        id: u32,
+        camera: Camera,
+        scene: Arc<LayeredScene>,
+        view: View,
+        timing: Timing,
+    ) -> Result<Self> {
+        Self::with_scene(id, camera, SceneKind::Layered { scene, view }, timing)
+    }
+
+    /// A virtual camera with id `id` and sensor `camera` looking at any [`SceneKind`].
+    pub fn with_scene(id: u32, camera: Camera, scene: SceneKind, timing: Timing) -> Result<Self> {
         timing.validate()?;
         camera
             .validate()
@@ -164,6 +201,25 @@ impl VirtualCamera {
         self.timing
     }
 
+    /// What the camera looks at.
+    pub fn scene(&self) -> &SceneKind {
+        &self.scene
+    }
+
+    /// The ground truth the camera sees at time `t` (for a frame: its [`CapturedFrame::start`]);
+    /// `None` for a radiance-map scene.
+    pub fn truth(&self, t: f64) -> Option<Result<ViewTruth>> {
+        match &self.scene {
+            SceneKind::Shifted(_) => None,
+            SceneKind::Layered { scene, view } => Some(scene.render(*view, t)),
+        }
+    }
+
+    /// The radiance the camera sees at time `t`.
+    pub fn radiance_at(&self, t: f64) -> Result<Radiance> {
+        self.view(t).map(|v| v.into_owned())
+    }
+
     /// The largest start-time difference two cameras can have when captured in
     /// [`SyncMode::Lockstep`]: the difference of their trigger latencies plus the larger jitter
     /// (both start from the same release time).
@@ -172,6 +228,12 @@ impl VirtualCamera {
     }
 
     fn view(&self, t: f64) -> Result<std::borrow::Cow<'_, Radiance>> {
+        let map = match &self.scene {
+            SceneKind::Shifted(map) => map,
+            SceneKind::Layered { scene, view } => {
+                return scene.radiance(*view, t).map(std::borrow::Cow::Owned)
+            }
+        };
         let s = self.shift + self.pan * t;
         if !s.is_finite() {
             return Err(VideoError::Parameter(format!(
@@ -179,21 +241,17 @@ impl VirtualCamera {
                 self.id
             )));
         }
-        let (w, h, ch) = (
-            self.scene.width(),
-            self.scene.height(),
-            self.scene.channels(),
-        );
+        let (w, h, ch) = (map.width(), map.height(), map.channels());
         if w == 0 {
-            return Ok(std::borrow::Cow::Borrowed(&*self.scene));
+            return Ok(std::borrow::Cow::Borrowed(&**map));
         }
         let k = (s.round() % w as f64 + w as f64) as usize % w;
         if k == 0 {
-            return Ok(std::borrow::Cow::Borrowed(&*self.scene));
+            return Ok(std::borrow::Cow::Borrowed(&**map));
         }
         let mut data = Vec::with_capacity(w * h * ch);
         for y in 0..h {
-            let row = self.scene.row(y);
+            let row = map.row(y);
             // Output column x shows scene column x - k (mod w).
             data.extend_from_slice(&row[(w - k) * ch..]);
             data.extend_from_slice(&row[..(w - k) * ch]);

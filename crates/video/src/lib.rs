@@ -6,6 +6,9 @@
 //! - [`mod@capture`]: a camera interface ([`FrameSource`]), a virtual camera over `hdrkit-simulate`
 //!   running on simulated time, and a capture driver with one thread per camera, kept in lockstep
 //!   as in the seed's §2.5 (or left free running, to show the drift of Fig. 2.8(a)).
+//! - [`scene`]: a layered stereo scene (background plane plus fronto-parallel layers with known
+//!   disparity, HDR textures and a moving layer) rendered from the left or right view with its
+//!   ground truth (disparity, visible layer, moving mask); [`VirtualCamera::stereo`] captures it.
 //! - [`sampling`]: the temporal/spatial sampling-rate ratio of the seed's Eq. 2.2 and Table 2.3.
 //!
 //! ```
@@ -32,12 +35,15 @@ pub mod capture;
 mod error;
 pub mod rawvideo;
 pub mod sampling;
+pub mod scene;
 
 pub use capture::{
-    capture, CaptureConfig, CaptureLog, CapturedFrame, FrameSource, SyncMode, Timing, VirtualCamera,
+    capture, CaptureConfig, CaptureLog, CapturedFrame, FrameSource, SceneKind, SyncMode, Timing,
+    VirtualCamera,
 };
 pub use error::{Result, VideoError};
 pub use rawvideo::{
     read_raw_video, FrameHeader, RawFrame, RawVideoInfo, RawVideoReader, RawVideoWriter,
 };
 pub use sampling::{sampling_ratio, sampling_ratio_with_switch};
+pub use scene::{Layer, LayeredScene, Mapping, Shape, View, ViewTruth};
