@@ -15,6 +15,8 @@
 //! - [`contact_sheet`]: an exposure stack as labelled thumbnails ([`exposure_label`] writes
 //!   `1/30 s`), downscaled by area averaging in linear light ([`box_resize`]), with the result
 //!   beside them, larger.
+//! - [`plot_heatmap`]: a labelled matrix of scores as coloured cells with the values printed,
+//!   the best cell outlined and a colour bar (the exposure-pair study of seed 002 Fig. 4.6).
 //! - [`encode_png`]: the image as PNG bytes (the CLI writes files through hdrkit-io).
 //!
 //! # How it draws
@@ -45,6 +47,7 @@ mod contact;
 mod error;
 mod falsecolor;
 mod font;
+mod heatmap;
 mod histogram;
 mod plot;
 mod raster;
@@ -56,6 +59,7 @@ pub use error::{Result, VizError};
 pub use falsecolor::{
     false_colour, false_colour_with_layout, BarTicks, FalseColourLayout, FalseColourOptions,
 };
+pub use heatmap::{plot_heatmap, HeatMap};
 pub use histogram::{
     histogram_data, plot_histogram, radiance_histogram, HistogramOptions, HistogramY, Reference,
     StopHistogram,
