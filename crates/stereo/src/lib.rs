@@ -8,6 +8,9 @@
 //! - [`classify`]: the three region classes of §3.4.3.
 //! - [`match_regions`]: winner-takes-all offset search with SAD (Eq. 3.4/3.6) or NCC.
 //! - [`HatMerge`]: the hat-weighted merge of aligned frames (§3.6, Eq. 3.8–3.9).
+//!
+//! The spatial mode (§3.4) on top of them:
+//! - [`oversegment`]: edge-preserving over-segmentation (§3.4.4).
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]
 
@@ -17,6 +20,7 @@ pub mod lut;
 pub mod matching;
 pub mod merge;
 pub mod regions;
+pub mod segment;
 
 pub use classify::{classify, ClipRule, Exposure, RegionClass};
 pub use error::{Result, StereoError};
@@ -24,3 +28,4 @@ pub use lut::CodeLut;
 pub use matching::{match_regions, Cost, Match, Search};
 pub use merge::HatMerge;
 pub use regions::{Regions, Run};
+pub use segment::{oversegment, SegmentParams};
