@@ -9,6 +9,9 @@
 //! - [`scene`]: a layered stereo scene (background plane plus fronto-parallel layers with known
 //!   disparity, HDR textures and a moving layer) rendered from the left or right view with its
 //!   ground truth (disparity, visible layer, moving mask); [`VirtualCamera::stereo`] captures it.
+//! - [`sequence`]: frame sequences in (a folder per camera or a file pattern, with an exposure
+//!   times file or a repeated cycle, checked for gaps, count and cycle mismatches and frame format
+//!   changes, loaded lazily) and HDR sequences out ([`HdrSink`]: EXR sequence or raw video).
 //! - [`sampling`]: the temporal/spatial sampling-rate ratio of the seed's Eq. 2.2 and Table 2.3.
 //!
 //! ```
@@ -36,6 +39,7 @@ mod error;
 pub mod rawvideo;
 pub mod sampling;
 pub mod scene;
+pub mod sequence;
 
 pub use capture::{
     capture, CaptureConfig, CaptureLog, CapturedFrame, FrameSource, SceneKind, SyncMode, Timing,
@@ -47,3 +51,7 @@ pub use rawvideo::{
 };
 pub use sampling::{sampling_ratio, sampling_ratio_with_switch};
 pub use scene::{Layer, LayeredScene, Mapping, Shape, View, ViewTruth};
+pub use sequence::{
+    list_frames, open_sink, read_times_file, ExrSequenceWriter, FrameFormat, FrameSequence,
+    FramesSpec, HdrSink, RawVideoSink, TimesSpec,
+};
