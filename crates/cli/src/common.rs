@@ -318,3 +318,51 @@ pub fn is_picture_file(p: &Path) -> bool {
         "png" | "jpg" | "jpeg" | "tif" | "tiff"
     )
 }
+
+/// The virtual camera's sensor (`simulate`, `capture --virtual`).
+#[derive(ClapArgs, Clone, Debug)]
+pub struct CameraArgs {
+    /// Response curve: linear, srgb, gamma[:G], filmic[:C], or a response CSV file (inverse
+    /// table). Default: srgb for `simulate`, linear for `capture` (the seed's cameras).
+    #[arg(long)]
+    pub curve: Option<String>,
+    /// Bits per code (1..16).
+    #[arg(long, default_value_t = 8)]
+    pub bits: u8,
+    /// Full-well capacity in electrons (sets shot noise); 0 renders without noise.
+    #[arg(long, default_value_t = 20000.0)]
+    pub full_well: f64,
+    /// Read noise, electrons (standard deviation).
+    #[arg(long, default_value_t = 5.0)]
+    pub read_noise: f64,
+    /// Leave out photon shot noise.
+    #[arg(long)]
+    pub no_shot_noise: bool,
+    /// Noise seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+}
+
+impl CameraArgs {
+    /// The camera, with `default_curve` when --curve is not given; validated.
+    pub fn camera(&self, default_curve: &str) -> Result<hdrkit_simulate::Camera> {
+        use hdrkit_simulate::{Camera, Curve};
+        let spec = self.curve.as_deref().unwrap_or(default_curve);
+        let curve = if Path::new(spec).is_file() {
+            Curve::Table(hdrkit_io::read_response(spec.as_ref())?)
+        } else {
+            Curve::parse(spec)?
+        };
+        let camera = Camera {
+            curve,
+            bits: self.bits,
+            full_well_electrons: self.full_well,
+            shot_noise: !self.no_shot_noise,
+            read_noise_electrons: self.read_noise,
+            seed: self.seed,
+            ..Camera::default()
+        };
+        camera.validate()?;
+        Ok(camera)
+    }
+}

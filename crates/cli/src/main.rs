@@ -54,6 +54,7 @@ enum Command {
     Info(cmd::info::Args),
     Convert(cmd::convert::Args),
     Simulate(cmd::simulate::Args),
+    Capture(cmd::capture::Args),
     Demo(cmd::demo::Args),
 }
 
@@ -81,6 +82,7 @@ fn main() -> std::process::ExitCode {
         Command::Info(a) => cmd::info::run(&ctx, a),
         Command::Convert(a) => cmd::convert::run(&ctx, a),
         Command::Simulate(a) => cmd::simulate::run(&ctx, a),
+        Command::Capture(a) => cmd::capture::run(&ctx, a),
         Command::Demo(a) => cmd::demo::run(&ctx, a),
     };
     match result {

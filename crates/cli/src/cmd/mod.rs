@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 pub mod calibrate;
+pub mod capture;
 pub mod check_stack;
 pub mod compare;
 pub mod convert;

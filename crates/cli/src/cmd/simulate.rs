@@ -1,9 +1,9 @@
 //! `hdrkit simulate`: the virtual camera — an exposure stack with known ground truth.
 
-use crate::common::{read_radiance, say, Ctx};
+use crate::common::{read_radiance, say, CameraArgs, Ctx};
 use anyhow::{Context, Result};
 use clap::Args as ClapArgs;
-use hdrkit_simulate::{auto_times, Bracketing, Camera, Curve, Scene};
+use hdrkit_simulate::{auto_times, Bracketing, Scene};
 use serde_json::json;
 use std::path::PathBuf;
 
@@ -38,49 +38,19 @@ pub struct Args {
     /// Explicit exposure times in seconds instead of --frames (fractions allowed).
     #[arg(long, value_name = "T1,T2,...")]
     pub times: Option<String>,
-    /// Response curve: linear, srgb, gamma[:G], filmic[:C], or a response CSV file (inverse table).
-    #[arg(long, default_value = "srgb")]
-    pub curve: String,
-    /// Bits per code (1..16).
-    #[arg(long, default_value_t = 8)]
-    pub bits: u8,
-    /// Full-well capacity in electrons (sets shot noise); 0 renders without noise.
-    #[arg(long, default_value_t = 20000.0)]
-    pub full_well: f64,
-    /// Read noise, electrons (standard deviation).
-    #[arg(long, default_value_t = 5.0)]
-    pub read_noise: f64,
-    /// Leave out photon shot noise.
-    #[arg(long)]
-    pub no_shot_noise: bool,
-    /// Noise seed.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
+    #[command(flatten)]
+    pub camera: CameraArgs,
     /// Output folder (created if needed).
     #[arg(short, long, value_name = "DIR")]
     pub out: PathBuf,
 }
 
 pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
-    let curve = if std::path::Path::new(&a.curve).is_file() {
-        Curve::Table(hdrkit_io::read_response(a.curve.as_ref())?)
-    } else {
-        Curve::parse(&a.curve)?
-    };
     let radiance = match &a.radiance {
         Some(p) => read_radiance(p, false)?,
         None => Scene::parse(&a.scene)?.render(a.width, a.height, a.channels)?,
     };
-    let camera = Camera {
-        curve,
-        bits: a.bits,
-        full_well_electrons: a.full_well,
-        shot_noise: !a.no_shot_noise,
-        read_noise_electrons: a.read_noise,
-        seed: a.seed,
-        ..Camera::default()
-    };
-    camera.validate()?;
+    let camera = a.camera.camera("srgb")?;
     let times = match &a.times {
         Some(t) => hdrkit_io::parse_times(t)?,
         None => auto_times(&radiance, a.frames, &camera, &Bracketing::default())?,
@@ -101,14 +71,14 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
             "# hdrkit simulate: {} exposures, curve {}, {} bits, seed {}",
             times.len(),
             camera.curve.name(),
-            a.bits,
-            a.seed
+            camera.bits,
+            camera.seed
         )?;
-        if a.bits > 8 && a.bits < 16 {
+        if camera.bits > 8 && camera.bits < 16 {
             writeln!(
                 w,
                 "# {}-bit codes stored as they are in 16-bit PNGs: read them with --bits {}",
-                a.bits, a.bits
+                camera.bits, camera.bits
             )?;
         }
         writeln!(w, "# file seconds")?;
@@ -139,8 +109,8 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         "truth": truth,
         "response": response,
         "curve": camera.curve.name(),
-        "bits": a.bits,
-        "seed": a.seed,
+        "bits": camera.bits,
+        "seed": camera.seed,
     }));
     Ok(())
 }

@@ -1,0 +1,237 @@
+//! `hdrkit capture`: synchronised stereo capture (seed 002 §2.5) from two virtual cameras
+//! looking at a layered scene with known depth and a moving object.
+
+use crate::common::{read_radiance, say, CameraArgs, Ctx};
+use anyhow::{bail, Context, Result};
+use clap::{Args as ClapArgs, ValueEnum};
+use hdrkit_video::{
+    capture, CaptureConfig, CapturedFrame, LayeredScene, SyncMode, Timing, View, VirtualCamera,
+};
+use serde_json::json;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// How the two cameras expose.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Mode {
+    /// Each camera keeps one exposure: the left the long one, the right the short one (§2.2).
+    Spatial,
+    /// Both cameras cycle through all the exposures, frame by frame (§2.1).
+    Temporal,
+}
+
+/// Thread coordination.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Sync {
+    /// The threads meet before every frame and start it together (Fig. 2.8(b)).
+    Lockstep,
+    /// Independent threads: the cameras drift apart (Fig. 2.8(a)).
+    Free,
+}
+
+/// Capture a stereo video from two virtual cameras, one thread per camera.
+///
+/// The scene is a background plane and fronto-parallel layers at known disparities (a bright
+/// window, a dark doorway, textured boxes and discs, one disc moving), rendered for each camera
+/// at each frame's exposure start on a simulated clock, through the virtual sensor (--curve,
+/// --bits, noise). Textures come from --texture radiance maps (e.g. memorial.hdr), else
+/// procedural ones.
+///
+/// Writes into --out: left/ and right/ with frame_NNNNN.png and exposures.txt (`file seconds`,
+/// ready for `hdrkit stereo`), capture.csv (camera, frame, start, exposure: the per-frame start
+/// times), response_true.csv (the sensor's inverse response) and, with --truth, truth/ with each
+/// frame's true radiance (.exr) and disparity (.pfm).
+///
+/// Example: hdrkit capture --virtual --mode temporal --times 1/240,1/60 --frames 200 --out rig/
+#[derive(ClapArgs, Debug)]
+pub struct Args {
+    /// Use virtual cameras (the only kind this build drives).
+    #[arg(long = "virtual")]
+    pub virtual_cameras: bool,
+    /// Exposure mode.
+    #[arg(long, value_enum, default_value = "temporal")]
+    pub mode: Mode,
+    /// Exposure times in seconds (fractions allowed): the cycle of each camera (temporal), or
+    /// the short (right) and long (left) time (spatial). Default 4:1 as in the seed's Fig. 2.8.
+    #[arg(long, default_value = "6.71e-3,26.84e-3", value_name = "T1,T2,...")]
+    pub times: String,
+    /// Frames per camera.
+    #[arg(long, default_value_t = 60)]
+    pub frames: u64,
+    /// Keep the cameras in lockstep or let them run free.
+    #[arg(long, value_enum, default_value = "lockstep")]
+    pub sync: Sync,
+    /// Image width.
+    #[arg(long, default_value_t = 640)]
+    pub width: usize,
+    /// Image height.
+    #[arg(long, default_value_t = 480)]
+    pub height: usize,
+    /// Radiance maps used as layer textures, in turn (.hdr/.exr/.pfm/.tif).
+    #[arg(long, value_name = "FILE")]
+    pub texture: Vec<PathBuf>,
+    /// Time after each exposure before a camera is ready again (readout, transfer), ms.
+    #[arg(long, default_value_t = 5.0)]
+    pub readout_ms: f64,
+    /// Largest random delay of an exposure start and of a readout, µs.
+    #[arg(long, default_value_t = 100.0)]
+    pub jitter_us: f64,
+    /// Also write each frame's true radiance and disparity into truth/.
+    #[arg(long)]
+    pub truth: bool,
+    #[command(flatten)]
+    pub camera: CameraArgs,
+    /// Output folder (created if needed).
+    #[arg(short, long, value_name = "DIR")]
+    pub out: PathBuf,
+}
+
+pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
+    if !a.virtual_cameras {
+        bail!("only virtual cameras are supported: add --virtual");
+    }
+    let times = hdrkit_io::parse_times(&a.times)?;
+    let cycles = match a.mode {
+        Mode::Temporal => vec![times.clone(), times.clone()],
+        Mode::Spatial => {
+            let [short, long] = times[..] else {
+                bail!(
+                    "--mode spatial needs two times (short for the right camera, long for the left), got {}",
+                    times.len()
+                );
+            };
+            if short >= long {
+                bail!("--mode spatial: the first time ({short} s) must be the shorter one");
+            }
+            vec![vec![long], vec![short]]
+        }
+    };
+    let camera = a.camera.camera("linear")?;
+    let textures = a
+        .texture
+        .iter()
+        .map(|p| read_radiance(p, false))
+        .collect::<Result<Vec<_>>>()?;
+    let scene = Arc::new(LayeredScene::demo(a.width, a.height, &textures)?);
+    let timing = |k: u32| Timing {
+        readout: a.readout_ms * 1e-3,
+        // The second camera starts a little later and reacts a little slower, as real ones do.
+        clock_offset: k as f64 * 0.4e-3,
+        trigger_latency: 50e-6 + k as f64 * 30e-6,
+        jitter: a.jitter_us * 1e-6,
+        seed: k as u64 + 1,
+    };
+    let mut rig = vec![
+        VirtualCamera::stereo(0, camera.clone(), scene.clone(), View::Left, timing(0))?,
+        VirtualCamera::stereo(1, camera.clone(), scene.clone(), View::Right, timing(1))?,
+    ];
+    let config = CaptureConfig {
+        frames: a.frames,
+        exposures: cycles,
+        mode: match a.sync {
+            Sync::Lockstep => SyncMode::Lockstep,
+            Sync::Free => SyncMode::Free,
+        },
+    };
+    let log = capture(&mut rig, &config)?;
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("{}: cannot create folder", a.out.display()))?;
+    for (frames, view) in log.frames.iter().zip([View::Left, View::Right]) {
+        write_camera(&a.out, view, frames)?;
+        if a.truth {
+            write_truth(&a.out, &scene, view, frames)?;
+        }
+    }
+    hdrkit_io::write_atomic(&a.out.join("capture.csv"), |w| {
+        writeln!(w, "camera,frame,start_s,exposure_s")?;
+        for (k, frames) in log.frames.iter().enumerate() {
+            for f in frames {
+                writeln!(w, "{k},{},{:.9},{:.9}", f.index, f.start, f.exposure)?;
+            }
+        }
+        Ok(())
+    })?;
+    hdrkit_io::write_response(
+        &a.out.join("response_true.csv"),
+        &camera.inverse_response(scene.channels())?,
+    )?;
+    let spread = log.start_spread();
+    let max_spread = spread.iter().copied().fold(0.0, f64::max);
+    let tolerance = VirtualCamera::sync_tolerance(&timing(0), &timing(1));
+    say(format!(
+        "captured {} frames per camera ({:?}, {:?}) of {}x{} into {}; start times differ by up to {:.3} ms (lockstep tolerance {:.3} ms), last frame {:.3} ms",
+        a.frames,
+        a.mode,
+        a.sync,
+        a.width,
+        a.height,
+        a.out.display(),
+        max_spread * 1e3,
+        tolerance * 1e3,
+        spread.last().copied().unwrap_or(0.0) * 1e3
+    ));
+    ctx.emit(json!({
+        "command": "capture",
+        "out": a.out,
+        "mode": format!("{:?}", a.mode).to_lowercase(),
+        "sync": format!("{:?}", a.sync).to_lowercase(),
+        "frames": a.frames,
+        "max_start_spread_s": max_spread,
+        "last_start_spread_s": spread.last().copied().unwrap_or(0.0),
+        "lockstep_tolerance_s": tolerance,
+        "mean_period_s": [log.mean_period(0), log.mean_period(1)],
+        "max_disparity_px": scene.max_disparity(),
+    }));
+    Ok(())
+}
+
+fn view_name(view: View) -> &'static str {
+    match view {
+        View::Left => "left",
+        View::Right => "right",
+    }
+}
+
+/// One camera's frames and their exposures list.
+fn write_camera(out: &Path, view: View, frames: &[CapturedFrame]) -> Result<()> {
+    let dir = out.join(view_name(view));
+    std::fs::create_dir_all(&dir)
+        .with_context(|| format!("{}: cannot create folder", dir.display()))?;
+    let mut names = Vec::with_capacity(frames.len());
+    for f in frames {
+        let name = format!("frame_{:05}.png", f.index);
+        hdrkit_io::write_codes(&dir.join(&name), &f.codes)?;
+        names.push(name);
+    }
+    hdrkit_io::write_atomic(&dir.join("exposures.txt"), |w| {
+        writeln!(
+            w,
+            "# hdrkit capture: {} camera, file seconds",
+            view_name(view)
+        )?;
+        for (n, f) in names.iter().zip(frames) {
+            writeln!(w, "{n} {}", f.exposure)?;
+        }
+        Ok(())
+    })?;
+    Ok(())
+}
+
+/// The true radiance and disparity each frame saw, at its exposure start.
+fn write_truth(
+    out: &Path,
+    scene: &LayeredScene,
+    view: View,
+    frames: &[CapturedFrame],
+) -> Result<()> {
+    let dir = out.join("truth");
+    std::fs::create_dir_all(&dir)
+        .with_context(|| format!("{}: cannot create folder", dir.display()))?;
+    for f in frames {
+        let truth = scene.render(view, f.start)?;
+        let stem = format!("{}_{:05}", view_name(view), f.index);
+        hdrkit_io::write_radiance(&dir.join(format!("{stem}.exr")), &truth.radiance)?;
+        hdrkit_io::write_radiance(&dir.join(format!("{stem}_disparity.pfm")), &truth.disparity)?;
+    }
+    Ok(())
+}
