@@ -11,11 +11,15 @@
 //!
 //! The spatial mode (§3.4) on top of them:
 //! - [`oversegment`]: edge-preserving over-segmentation (§3.4.4).
+//! - [`propagate`]: iterative disparity propagation into clipped regions (Eq. 3.7).
+//! - [`fetch`]: the other view aligned to the current one, with disparity and class maps.
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]
 
 pub mod classify;
 mod error;
+pub mod fetch;
+pub mod idp;
 pub mod lut;
 pub mod matching;
 pub mod merge;
@@ -24,6 +28,8 @@ pub mod segment;
 
 pub use classify::{classify, ClipRule, Exposure, RegionClass};
 pub use error::{Result, StereoError};
+pub use fetch::{class_code, fetch, Fetched};
+pub use idp::{propagate, Propagation};
 pub use lut::CodeLut;
 pub use matching::{match_regions, Cost, Match, Search};
 pub use merge::HatMerge;
