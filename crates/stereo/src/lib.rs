@@ -13,6 +13,7 @@
 //! - [`oversegment`]: edge-preserving over-segmentation (§3.4.4).
 //! - [`propagate`]: iterative disparity propagation into clipped regions (Eq. 3.7).
 //! - [`fetch`]: the other view aligned to the current one, with disparity and class maps.
+//! - [`spatial_hdr`]: the whole spatial mode, both views of a short/long stereo pair to HDR.
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]
 
@@ -25,6 +26,7 @@ pub mod matching;
 pub mod merge;
 pub mod regions;
 pub mod segment;
+pub mod spatial;
 
 pub use classify::{classify, ClipRule, Exposure, RegionClass};
 pub use error::{Result, StereoError};
@@ -35,3 +37,6 @@ pub use matching::{match_regions, Cost, Match, Search};
 pub use merge::HatMerge;
 pub use regions::{Regions, Run};
 pub use segment::{oversegment, SegmentParams};
+pub use spatial::{
+    spatial_hdr, Segmentation, SpatialHdr, SpatialParams, SpatialReport, View, ViewReport,
+};
