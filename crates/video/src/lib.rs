@@ -12,6 +12,8 @@
 //! - [`sequence`]: frame sequences in (a folder per camera or a file pattern, with an exposure
 //!   times file or a repeated cycle, checked for gaps, count and cycle mismatches and frame format
 //!   changes, loaded lazily) and HDR sequences out ([`HdrSink`]: EXR sequence or raw video).
+//! - [`preview`]: a tone-mapped preview (RGB8 frames from the caller) as an H.264 video through
+//!   ffmpeg when it is installed, or as a PNG sequence.
 //! - [`sampling`]: the temporal/spatial sampling-rate ratio of the seed's Eq. 2.2 and Table 2.3.
 //!
 //! ```
@@ -36,6 +38,7 @@
 
 pub mod capture;
 mod error;
+pub mod preview;
 pub mod rawvideo;
 pub mod sampling;
 pub mod scene;
@@ -46,6 +49,7 @@ pub use capture::{
     VirtualCamera,
 };
 pub use error::{Result, VideoError};
+pub use preview::{open_preview, PngSequenceWriter, PreviewSink, PreviewWriter, FFMPEG_MISSING};
 pub use rawvideo::{
     read_raw_video, FrameHeader, RawFrame, RawVideoInfo, RawVideoReader, RawVideoWriter,
 };
