@@ -1,0 +1,108 @@
+//! The spatial stereo HDR mode on a synthetic 1024x768 RGB 8-bit pair (two textured layers at
+//! disparities 12 and 30, a bright patch clipping in the long view, 4:1 exposures), default
+//! parameters, whole `spatial_hdr` (both views) and its stages, at the rayon pool's thread count
+//! (the target: 2 cores, >= 5 stereo frames per second).
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use hdrkit_core::{CodeImage, Response};
+use hdrkit_stereo::{
+    match_regions, oversegment, spatial_hdr, CodeLut, Cost, Search, SegmentParams, SpatialParams,
+};
+use std::time::Duration;
+
+const W: usize = 1024;
+const H: usize = 768;
+
+fn hash(x: i64, y: i64, c: u64) -> f32 {
+    let mut v = (x as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        ^ (y as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F)
+        ^ c.wrapping_mul(0x1656_67B1_9E37_79F9);
+    v ^= v >> 29;
+    v = v.wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    v ^= v >> 32;
+    (v >> 40) as f32 / (1u64 << 24) as f32
+}
+
+fn noise(u: usize, v: usize, s: usize, c: u64) -> f32 {
+    let (x0, y0) = ((u / s) as i64, (v / s) as i64);
+    let (a, b) = ((u % s) as f32 / s as f32, (v % s) as f32 / s as f32);
+    let l = |x, y| hash(x, y, c);
+    (1.0 - b) * ((1.0 - a) * l(x0, y0) + a * l(x0 + 1, y0))
+        + b * ((1.0 - a) * l(x0, y0 + 1) + a * l(x0 + 1, y0 + 1))
+}
+
+/// Radiance at scene column u, row v (background behind a foreground rectangle).
+fn radiance(u: usize, v: usize, c: usize, fg: bool) -> f32 {
+    if fg {
+        6.0 + 36.0 * noise(u, v, 3, 20 + c as u64)
+    } else if (100..400).contains(&u) && (400..700).contains(&v) {
+        70.0 + 90.0 * noise(u, v, 5, 11 + c as u64)
+    } else {
+        4.0 + 24.0 * noise(u, v, 4, c as u64) + 16.0 * noise(u, v, 9, 7)
+    }
+}
+
+fn pair() -> (CodeImage, CodeImage) {
+    let (d_bg, d_fg) = (12, 30);
+    let in_fg = |u: usize, v: usize| (450..800).contains(&u) && (150..600).contains(&v);
+    let mut left = Vec::with_capacity(W * H * 3);
+    let mut right = Vec::with_capacity(W * H * 3);
+    let code = |e: f32, t: f32| (e * t * 128.0).round().clamp(0.0, 255.0) as u8;
+    for y in 0..H {
+        for x in 0..W {
+            for c in 0..3 {
+                let l = radiance(x, y, c, in_fg(x, y));
+                let r = if in_fg(x + d_fg, y) {
+                    radiance(x + d_fg, y, c, true)
+                } else {
+                    radiance(x + d_bg, y, c, false)
+                };
+                left.push(code(l, 0.04));
+                right.push(code(r, 0.01));
+            }
+        }
+    }
+    (
+        CodeImage::from_u8(W, H, 3, left).unwrap(),
+        CodeImage::from_u8(W, H, 3, right).unwrap(),
+    )
+}
+
+fn bench(c: &mut Criterion) {
+    let (left, right) = pair();
+    let response = Response::linear(8, 3).unwrap();
+    let mut g = c.benchmark_group("spatial_1024x768");
+    g.sample_size(10).measurement_time(Duration::from_secs(8));
+    let p = SpatialParams::default();
+    g.bench_function("spatial_hdr_default", |b| {
+        b.iter(|| spatial_hdr(&left, 0.04, &right, 0.01, &response, &p).unwrap())
+    });
+    let naive = SpatialParams::naive();
+    g.bench_function("spatial_hdr_naive", |b| {
+        b.iter(|| spatial_hdr(&left, 0.04, &right, 0.01, &response, &naive).unwrap())
+    });
+    // Stages of one view.
+    let plain = CodeLut::identity(8, 3).unwrap().to_u8();
+    let long = plain.apply_u8(&left).unwrap();
+    let short = CodeLut::reexpose(&response, 8, 3, 0.01, 0.04)
+        .unwrap()
+        .to_u8()
+        .apply_u8(&right)
+        .unwrap();
+    let sp = SegmentParams::default();
+    g.bench_function("oversegment", |b| {
+        b.iter(|| oversegment(&long, &sp).unwrap())
+    });
+    let regions = oversegment(&long, &sp).unwrap();
+    let search = Search {
+        dx: (-50, 0),
+        dy: (-2, 2),
+    };
+    g.bench_function("match_regions_reference", |b| {
+        b.iter(|| match_regions(&regions, &long, &short, &search, Cost::Sad, None).unwrap())
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
