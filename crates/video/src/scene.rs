@@ -413,12 +413,19 @@ impl LayeredScene {
         let mut ids = vec![0u16; w * h];
         let mut moving = vec![false; w * h];
         let mut px = vec![0f32; ch];
+        let mut row_layers = Vec::with_capacity(self.near_first.len());
         for y in 0..h {
             let yc = y as f64 + 0.5;
+            // The layers that reach this row, nearest first.
+            row_layers.clear();
+            row_layers.extend(self.near_first.iter().copied().filter(|&id| {
+                let p = &placed[id as usize];
+                p.full || (yc >= p.oy && yc < p.oy + p.bh)
+            }));
             for x in 0..w {
                 let xc = x as f64 + 0.5;
                 let mut hit = None;
-                for &id in &self.near_first {
+                for &id in &row_layers {
                     let layer = &self.layers[id as usize];
                     let p = &placed[id as usize];
                     let xl = match view {
