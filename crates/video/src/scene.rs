@@ -599,10 +599,12 @@ fn bilinear(t: &Radiance, x: f64, y: f64, wrap: bool, out: &mut [f32]) {
         }
     };
     let (x0, y0) = (x.floor(), y.floor());
-    let (fx, fy) = ((x - x0) as f32, (y - y0) as f32);
+    let frac = |v: f64| if v.is_finite() { v as f32 } else { 0.0 };
+    let (fx, fy) = (frac(x - x0), frac(y - y0));
+    // Far-away (or non-finite) coordinates saturate; no overflow.
     let (x0, y0) = (x0 as i64, y0 as i64);
-    let (xa, xb) = (idx(x0, w), idx(x0 + 1, w));
-    let (ya, yb) = (idx(y0, h), idx(y0 + 1, h));
+    let (xa, xb) = (idx(x0, w), idx(x0.saturating_add(1), w));
+    let (ya, yb) = (idx(y0, h), idx(y0.saturating_add(1), h));
     let d = t.data();
     let tw = t.width();
     for (k, o) in out.iter_mut().enumerate() {

@@ -317,9 +317,9 @@ pub fn list_frames(spec: &FramesSpec) -> Result<Vec<PathBuf>> {
                 w[1].2.display()
             )));
         }
-        if b > a + 1 {
+        if b > a.saturating_add(1) {
             return Err(VideoError::MissingFrame {
-                index: a + 1,
+                index: a.saturating_add(1),
                 source_name: what,
                 first,
                 last,

@@ -318,6 +318,15 @@ fn bad_scenes_are_errors() {
         .add_layer(Layer::new(rect, 3.0, tex.clone()).with_gain(-1.0))
         .is_err());
     assert!(s.render(View::Left, f64::NAN).is_err());
+    // Extreme motion and times render without overflow (the texture clamps or wraps).
+    let bg = Layer::new(Shape::Full, 1.0, tex.clone()).with_velocity([1e6, -1e6], false);
+    let mut far = LayeredScene::new(8, 8, 3, bg).unwrap();
+    far.add_layer(Layer::new(rect, 2.0, tex.clone()).with_velocity([1e300, 0.0], true))
+        .unwrap();
+    for t in [1e300, -1e300, 1e12, 0.5] {
+        let v = far.render(View::Right, t).unwrap();
+        assert!(v.radiance.first_non_finite().is_none(), "t = {t}");
+    }
     assert!(LayeredScene::demo(8, 8, &[]).is_err());
     let two = Radiance::from_vec(1, 1, 2, vec![1.0, 1.0]).unwrap();
     assert!(LayeredScene::demo(64, 48, &[two]).is_err());
