@@ -4,8 +4,8 @@
 //! The method in the spirit of the seed's region fitting with a majority filter between fitting
 //! steps: start from a square grid of `cell` pixels; each fitting step moves boundary pixels to
 //! the 4-adjacent region (their own or a neighbour's) whose mean colour is closest, plus a small
-//! compactness term (distance to the region's centroid in cells, as in SLIC), refreshing the
-//! region statistics after every pass; a 3×3 majority filter then removes thin strands. At the
+//! compactness term (distance to the region's centroid in cells, as in SLIC); a 3×3 majority
+//! filter then removes thin strands, and the region statistics are refreshed. At the
 //! end every region is split into its 4-connected pieces and pieces below `min_size` pixels are
 //! merged into their most similar neighbour, so every region is one connected piece.
 //!
@@ -81,17 +81,10 @@ pub fn oversegment(image: &Image<u8>, params: &SegmentParams) -> Result<Regions>
         ch,
     };
     let spatial = params.compactness * params.compactness / (cell * cell) as f32;
-    // Enough passes per fitting step for a boundary to cross half a cell.
-    let passes = cell.div_ceil(2);
     for _ in 0..params.iterations {
-        for _ in 0..passes {
-            let stats = Stats::of(&img, &labels, n);
-            let changed = assign_pass(&img, &labels, &mut next, &stats, spatial);
-            std::mem::swap(&mut labels, &mut next);
-            if changed == 0 {
-                break;
-            }
-        }
+        let stats = Stats::of(&img, &labels, n);
+        assign_pass(&img, &labels, &mut next, &stats, spatial);
+        std::mem::swap(&mut labels, &mut next);
         majority_pass(w, h, &labels, &mut next);
         std::mem::swap(&mut labels, &mut next);
     }
@@ -125,17 +118,18 @@ impl Stats {
             .enumerate()
             .map(|(k, chunk)| {
                 let mut s = vec![0u64; n * stride];
-                let y0 = k * rows_per_chunk;
-                for (i, &l) in chunk.iter().enumerate() {
-                    let (x, y) = (i % w, y0 + i / w);
-                    let p = ((y * w) + x) * ch;
-                    let e = &mut s[l as usize * stride..(l as usize + 1) * stride];
-                    for (e, &v) in e.iter_mut().zip(&img.data[p..p + ch]) {
-                        *e += v as u64;
+                for (r, row) in chunk.chunks_exact(w).enumerate() {
+                    let y = (k * rows_per_chunk + r) as u64;
+                    let px = &img.data[(k * rows_per_chunk + r) * w * ch..][..w * ch];
+                    for (x, (&l, p)) in row.iter().zip(px.chunks_exact(ch)).enumerate() {
+                        let e = &mut s[l as usize * stride..(l as usize + 1) * stride];
+                        for (e, &v) in e.iter_mut().zip(p) {
+                            *e += v as u64;
+                        }
+                        e[ch] += 1;
+                        e[ch + 1] += x as u64;
+                        e[ch + 2] += y;
                     }
-                    e[ch] += 1;
-                    e[ch + 1] += x as u64;
-                    e[ch + 2] += y as u64;
                 }
                 s
             })
@@ -179,57 +173,51 @@ impl Stats {
 }
 
 /// One fitting pass: every pixel on a region boundary takes the cheapest of its own and its
-/// 4-neighbours' labels. Returns the number of pixels that changed.
-fn assign_pass(img: &Plane, labels: &[u32], out: &mut [u32], stats: &Stats, spatial: f32) -> usize {
+/// 4-neighbours' labels.
+fn assign_pass(img: &Plane, labels: &[u32], out: &mut [u32], stats: &Stats, spatial: f32) {
     let (w, h, ch) = (img.w, img.h, img.ch);
-    out.par_chunks_mut(w)
-        .enumerate()
-        .map(|(y, row)| {
-            let mut changed = 0;
-            let cur = &labels[y * w..(y + 1) * w];
-            for x in 0..w {
-                let own = cur[x];
-                let mut cand = [own; 4];
-                let mut k = 0;
-                let mut push = |l: u32| {
-                    if l != own && !cand[..k].contains(&l) {
-                        cand[k] = l;
-                        k += 1;
-                    }
-                };
-                if x > 0 {
-                    push(cur[x - 1]);
+    out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        let cur = &labels[y * w..(y + 1) * w];
+        for x in 0..w {
+            let own = cur[x];
+            let mut cand = [own; 4];
+            let mut k = 0;
+            let mut push = |l: u32| {
+                if l != own && !cand[..k].contains(&l) {
+                    cand[k] = l;
+                    k += 1;
                 }
-                if x + 1 < w {
-                    push(cur[x + 1]);
-                }
-                if y > 0 {
-                    push(labels[(y - 1) * w + x]);
-                }
-                if y + 1 < h {
-                    push(labels[(y + 1) * w + x]);
-                }
-                if k == 0 {
-                    row[x] = own;
-                    continue;
-                }
-                let px = &img.data[(y * w + x) * ch..(y * w + x + 1) * ch];
-                let (fx, fy) = (x as f32, y as f32);
-                let mut best = own;
-                let mut best_cost = stats.cost(own, px, fx, fy, spatial);
-                for &l in &cand[..k] {
-                    let c = stats.cost(l, px, fx, fy, spatial);
-                    if c < best_cost {
-                        best = l;
-                        best_cost = c;
-                    }
-                }
-                row[x] = best;
-                changed += (best != own) as usize;
+            };
+            if x > 0 {
+                push(cur[x - 1]);
             }
-            changed
-        })
-        .sum()
+            if x + 1 < w {
+                push(cur[x + 1]);
+            }
+            if y > 0 {
+                push(labels[(y - 1) * w + x]);
+            }
+            if y + 1 < h {
+                push(labels[(y + 1) * w + x]);
+            }
+            if k == 0 {
+                row[x] = own;
+                continue;
+            }
+            let px = &img.data[(y * w + x) * ch..(y * w + x + 1) * ch];
+            let (fx, fy) = (x as f32, y as f32);
+            let mut best = own;
+            let mut best_cost = stats.cost(own, px, fx, fy, spatial);
+            for &l in &cand[..k] {
+                let c = stats.cost(l, px, fx, fy, spatial);
+                if c < best_cost {
+                    best = l;
+                    best_cost = c;
+                }
+            }
+            row[x] = best;
+        }
+    });
 }
 
 /// 3×3 majority (mode) filter on labels; ties keep the pixel's own label, otherwise the first
@@ -242,30 +230,41 @@ fn majority_pass(w: usize, h: usize, labels: &[u32], out: &mut [u32]) {
             let xs = x.saturating_sub(1)..(x + 2).min(w);
             let mut vals = [own; 9];
             let mut k = 0;
-            let mut uniform = true;
+            let mut n_own = 0;
             for yy in ys.clone() {
-                for xx in xs.clone() {
-                    let l = labels[yy * w + xx];
-                    uniform &= l == own;
+                for &l in &labels[yy * w + xs.start..yy * w + xs.end] {
+                    n_own += (l == own) as usize;
                     vals[k] = l;
                     k += 1;
                 }
             }
-            if uniform {
+            // No other label can outnumber one that holds half the window.
+            if 2 * n_own >= k {
                 *o = own;
                 continue;
             }
-            let count = |l: u32| vals[..k].iter().filter(|&&v| v == l).count();
-            let mut best = own;
-            let mut best_n = count(own);
+            // Distinct labels with their counts (own first, so it wins ties).
+            let mut distinct = [(own, n_own); 9];
+            let mut m = 1;
             for &l in &vals[..k] {
-                let c = count(l);
-                if c > best_n {
-                    best = l;
-                    best_n = c;
+                if l == own {
+                    continue;
+                }
+                match distinct[1..m].iter_mut().find(|d| d.0 == l) {
+                    Some(d) => d.1 += 1,
+                    None => {
+                        distinct[m] = (l, 1);
+                        m += 1;
+                    }
                 }
             }
-            *o = best;
+            let mut best = distinct[0];
+            for &d in &distinct[1..m] {
+                if d.1 > best.1 {
+                    best = d;
+                }
+            }
+            *o = best.0;
         }
     });
 }
