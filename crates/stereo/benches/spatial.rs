@@ -6,7 +6,8 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use hdrkit_core::{CodeImage, Response};
 use hdrkit_stereo::{
-    match_regions, oversegment, spatial_hdr, CodeLut, Cost, Search, SegmentParams, SpatialParams,
+    match_regions, match_regions_coarse_to_fine, oversegment, spatial_hdr, CodeLut, Cost, Search,
+    SegmentParams, SpatialParams,
 };
 use std::time::Duration;
 
@@ -101,6 +102,24 @@ fn bench(c: &mut Criterion) {
     g.bench_function("match_regions_reference", |b| {
         b.iter(|| match_regions(&regions, &long, &short, &search, Cost::Sad, None).unwrap())
     });
+    g.bench_function("match_regions_coarse_to_fine", |b| {
+        b.iter(|| {
+            match_regions_coarse_to_fine(&regions, &long, &short, &search, Cost::Sad, None).unwrap()
+        })
+    });
+    let fast =
+        match_regions_coarse_to_fine(&regions, &long, &short, &search, Cost::Sad, None).unwrap();
+    let full = match_regions(&regions, &long, &short, &search, Cost::Sad, None).unwrap();
+    let same = fast
+        .iter()
+        .zip(&full)
+        .filter(|(a, b)| a.map(|m| (m.dx, m.dy)) == b.map(|m| (m.dx, m.dy)))
+        .count();
+    println!(
+        "coarse-to-fine = exhaustive offset for {same} of {} regions ({:.2}%)",
+        full.len(),
+        100.0 * same as f64 / full.len() as f64
+    );
     g.finish();
 }
 

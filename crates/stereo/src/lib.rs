@@ -33,7 +33,7 @@ pub use error::{Result, StereoError};
 pub use fetch::{class_code, fetch, Fetched};
 pub use idp::{propagate, Propagation};
 pub use lut::CodeLut;
-pub use matching::{match_regions, Cost, Match, Search};
+pub use matching::{match_regions, match_regions_coarse_to_fine, Cost, Match, Search};
 pub use merge::HatMerge;
 pub use regions::{Regions, Run};
 pub use segment::{oversegment, SegmentParams};

@@ -65,6 +65,26 @@ pub fn match_regions(
     cost: Cost,
     select: Option<&[bool]>,
 ) -> Result<Vec<Option<Match>>> {
+    check_inputs(regions, current, other, search, select)?;
+    Ok((0..regions.count())
+        .into_par_iter()
+        .map(|s| {
+            if select.is_some_and(|sel| !sel[s]) {
+                return None;
+            }
+            best_offset(regions, s, current, other, search, cost)
+        })
+        .collect())
+}
+
+/// The input checks shared by the matchers.
+fn check_inputs(
+    regions: &Regions,
+    current: &Image<u8>,
+    other: &Image<u8>,
+    search: &Search,
+    select: Option<&[bool]>,
+) -> Result<()> {
     search.validate()?;
     let (w, h) = (regions.width(), regions.height());
     for (name, img) in [("current image", current), ("other image", other)] {
@@ -92,15 +112,103 @@ pub fn match_regions(
             )));
         }
     }
+    Ok(())
+}
+
+/// Coarse-to-fine variant of [`match_regions`], same inputs and output: a full search at half
+/// resolution (2×2 means; regions sampled at even rows and columns; offsets of even size), then
+/// the reference search at full resolution within ±1 pixel of the doubled coarse winner. About
+/// 9× fewer cost evaluations than the exhaustive search; the winner is the reference one unless
+/// the exhaustive minimum lies outside the refined window (a region that vanishes at half
+/// resolution, or whose coarse search finds nothing, gets the full search).
+pub fn match_regions_coarse_to_fine(
+    regions: &Regions,
+    current: &Image<u8>,
+    other: &Image<u8>,
+    search: &Search,
+    cost: Cost,
+    select: Option<&[bool]>,
+) -> Result<Vec<Option<Match>>> {
+    check_inputs(regions, current, other, search, select)?;
+    let (w, h) = (regions.width(), regions.height());
+    let coarse_search = Search {
+        dx: (
+            search.dx.0.div_euclid(2) + (search.dx.0.rem_euclid(2) != 0) as i32,
+            search.dx.1.div_euclid(2),
+        ),
+        dy: (
+            search.dy.0.div_euclid(2) + (search.dy.0.rem_euclid(2) != 0) as i32,
+            search.dy.1.div_euclid(2),
+        ),
+    };
+    let usable = w >= 2 && h >= 2 && coarse_search.validate().is_ok();
+    let coarse = if usable {
+        let (hw, hh) = (w / 2, h / 2);
+        let labels: Vec<u32> = (0..hh)
+            .flat_map(|y| (0..hw).map(move |x| regions.label(2 * x, 2 * y)))
+            .collect();
+        let half = Regions::from_labels(hw, hh, labels)?;
+        // The half-resolution region of every full-resolution one (where it survives).
+        let mut half_of = vec![u32::MAX; regions.count()];
+        for y in 0..hh {
+            for x in 0..hw {
+                half_of[regions.label(2 * x, 2 * y) as usize] = half.label(x, y);
+            }
+        }
+        Some((half, half_of, halve(current)?, halve(other)?))
+    } else {
+        None
+    };
     Ok((0..regions.count())
         .into_par_iter()
         .map(|s| {
             if select.is_some_and(|sel| !sel[s]) {
                 return None;
             }
-            best_offset(regions, s, current, other, search, cost)
+            let start = coarse.as_ref().and_then(|(half, half_of, a, b)| {
+                let hs = half_of[s];
+                (hs != u32::MAX)
+                    .then(|| best_offset(half, hs as usize, a, b, &coarse_search, cost))
+                    .flatten()
+            });
+            match start {
+                Some(m) => {
+                    let window = Search {
+                        dx: (
+                            (2 * m.dx - 1).max(search.dx.0),
+                            (2 * m.dx + 1).min(search.dx.1),
+                        ),
+                        dy: (
+                            (2 * m.dy - 1).max(search.dy.0),
+                            (2 * m.dy + 1).min(search.dy.1),
+                        ),
+                    };
+                    best_offset(regions, s, current, other, &window, cost)
+                        .or_else(|| best_offset(regions, s, current, other, search, cost))
+                }
+                None => best_offset(regions, s, current, other, search, cost),
+            }
         })
         .collect())
+}
+
+/// 2×2 means (rounded), odd last row/column dropped.
+fn halve(img: &Image<u8>) -> Result<Image<u8>> {
+    let (hw, hh, ch) = (img.width() / 2, img.height() / 2, img.channels());
+    let mut data = vec![0u8; hw * hh * ch];
+    data.par_chunks_mut(hw * ch)
+        .enumerate()
+        .for_each(|(y, row)| {
+            let (r0, r1) = (img.row(2 * y), img.row(2 * y + 1));
+            for x in 0..hw {
+                for c in 0..ch {
+                    let (i, j) = (2 * x * ch + c, (2 * x + 1) * ch + c);
+                    let sum = r0[i] as u32 + r0[j] as u32 + r1[i] as u32 + r1[j] as u32;
+                    row[x * ch + c] = ((sum + 2) / 4) as u8;
+                }
+            }
+        });
+    Ok(Image::from_vec(hw, hh, ch, data)?)
 }
 
 fn best_offset(

@@ -21,7 +21,7 @@ use crate::error::{Result, StereoError};
 use crate::fetch::{fetch, Fetched};
 use crate::idp::propagate;
 use crate::lut::CodeLut;
-use crate::matching::{match_regions, Cost, Search};
+use crate::matching::{match_regions, match_regions_coarse_to_fine, Cost, Search};
 use crate::merge::HatMerge;
 use crate::regions::Regions;
 use crate::segment::{oversegment, SegmentParams};
@@ -52,6 +52,10 @@ pub struct SpatialParams {
     pub segmentation: Segmentation,
     /// Matching cost (default SAD).
     pub cost: Cost,
+    /// Search coarse to fine ([`match_regions_coarse_to_fine`]: half resolution, then ±1 pixel)
+    /// instead of exhaustively ([`match_regions`]). Default true (about 9× fewer cost
+    /// evaluations, nearly the same offsets).
+    pub coarse_to_fine: bool,
     /// Re-expose the short view to the long time before matching (Eq. 3.6). Default true.
     pub reexpose: bool,
     /// Classify regions (§3.4.3); without it every region is matched. Default true.
@@ -74,6 +78,7 @@ impl Default for SpatialParams {
         SpatialParams {
             segmentation: Segmentation::default(),
             cost: Cost::Sad,
+            coarse_to_fine: true,
             reexpose: true,
             classify: true,
             propagate: true,
@@ -86,12 +91,13 @@ impl Default for SpatialParams {
 }
 
 impl SpatialParams {
-    /// The seed's "traditional" block matcher (§3.4.1): 6×6 blocks, SAD on the plain images,
-    /// no re-exposure, no classification, no propagation.
+    /// The seed's "traditional" block matcher (§3.4.1): 6×6 blocks, exhaustive SAD on the plain
+    /// images, no re-exposure, no classification, no propagation.
     pub fn naive() -> SpatialParams {
         SpatialParams {
             segmentation: Segmentation::Grid { block: 6 },
             cost: Cost::Sad,
+            coarse_to_fine: false,
             reexpose: false,
             classify: false,
             propagate: false,
@@ -344,7 +350,12 @@ fn enhance(
         },
         dy: (-v, v),
     };
-    let matches = match_regions(&regions, m_cur, m_oth, &search, params.cost, Some(&select))?;
+    let matcher = if params.coarse_to_fine {
+        match_regions_coarse_to_fine
+    } else {
+        match_regions
+    };
+    let matches = matcher(&regions, m_cur, m_oth, &search, params.cost, Some(&select))?;
     let mut report = ViewReport {
         regions: n,
         ..ViewReport::default()
