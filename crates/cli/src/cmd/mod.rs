@@ -14,3 +14,4 @@ pub mod polar;
 pub mod reexpose;
 pub mod simulate;
 pub mod tonemap;
+pub mod video;
