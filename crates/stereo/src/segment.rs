@@ -88,9 +88,8 @@ pub fn oversegment(image: &Image<u8>, params: &SegmentParams) -> Result<Regions>
         majority_pass(w, h, &labels, &mut next);
         std::mem::swap(&mut labels, &mut next);
     }
-    let mut comps = connected_components(w, h, &labels);
-    merge_small(&img, &mut comps, params.min_region());
-    Regions::from_labels(w, h, comps)
+    let pieces = connected_pieces(&img, &labels, params.min_region());
+    Regions::from_labels(w, h, pieces)
 }
 
 struct Plane<'a> {
@@ -176,218 +175,330 @@ impl Stats {
 /// 4-neighbours' labels.
 fn assign_pass(img: &Plane, labels: &[u32], out: &mut [u32], stats: &Stats, spatial: f32) {
     let (w, h, ch) = (img.w, img.h, img.ch);
-    out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
-        let cur = &labels[y * w..(y + 1) * w];
-        for x in 0..w {
-            let own = cur[x];
-            let mut cand = [own; 4];
-            let mut k = 0;
-            let mut push = |l: u32| {
-                if l != own && !cand[..k].contains(&l) {
-                    cand[k] = l;
-                    k += 1;
+    let init = || (vec![0u8; w], vec![0u8; w + 1]);
+    out.par_chunks_mut(w)
+        .enumerate()
+        .for_each_init(init, |(v, e), (y, row)| {
+            let cur = &labels[y * w..(y + 1) * w];
+            row.copy_from_slice(cur);
+            uniform(labels, w, h, y, v, e);
+            for x in 0..w {
+                // Interior pixels (all 4-neighbours in the same region) stay.
+                if v[x] & e[x] & e[x + 1] != 0 {
+                    continue;
                 }
-            };
-            if x > 0 {
-                push(cur[x - 1]);
-            }
-            if x + 1 < w {
-                push(cur[x + 1]);
-            }
-            if y > 0 {
-                push(labels[(y - 1) * w + x]);
-            }
-            if y + 1 < h {
-                push(labels[(y + 1) * w + x]);
-            }
-            if k == 0 {
-                row[x] = own;
-                continue;
-            }
-            let px = &img.data[(y * w + x) * ch..(y * w + x + 1) * ch];
-            let (fx, fy) = (x as f32, y as f32);
-            let mut best = own;
-            let mut best_cost = stats.cost(own, px, fx, fy, spatial);
-            for &l in &cand[..k] {
-                let c = stats.cost(l, px, fx, fy, spatial);
-                if c < best_cost {
-                    best = l;
-                    best_cost = c;
+                let own = cur[x];
+                let mut cand = [own; 4];
+                let mut k = 0;
+                let mut push = |l: u32| {
+                    if l != own && !cand[..k].contains(&l) {
+                        cand[k] = l;
+                        k += 1;
+                    }
+                };
+                if x > 0 {
+                    push(cur[x - 1]);
                 }
+                if x + 1 < w {
+                    push(cur[x + 1]);
+                }
+                if y > 0 {
+                    push(labels[(y - 1) * w + x]);
+                }
+                if y + 1 < h {
+                    push(labels[(y + 1) * w + x]);
+                }
+                if k == 0 {
+                    row[x] = own;
+                    continue;
+                }
+                let px = &img.data[(y * w + x) * ch..(y * w + x + 1) * ch];
+                let (fx, fy) = (x as f32, y as f32);
+                let mut best = own;
+                let mut best_cost = stats.cost(own, px, fx, fy, spatial);
+                for &l in &cand[..k] {
+                    let c = stats.cost(l, px, fx, fy, spatial);
+                    if c < best_cost {
+                        best = l;
+                        best_cost = c;
+                    }
+                }
+                row[x] = best;
             }
-            row[x] = best;
-        }
-    });
+        });
+}
+
+/// Row `y`'s uniformity flags, branch-free over whole rows: `v[x]` = 1 when the pixels above and
+/// below have its label, `e[x]` = 1 when pixel x − 1 has the label of pixel x (`e[0] = e[w] =
+/// 1`: the border counts as the same region).
+fn uniform(labels: &[u32], w: usize, h: usize, y: usize, v: &mut [u8], e: &mut [u8]) {
+    let cur = &labels[y * w..(y + 1) * w];
+    let up = if y > 0 {
+        &labels[(y - 1) * w..y * w]
+    } else {
+        cur
+    };
+    let dn = if y + 1 < h {
+        &labels[(y + 1) * w..(y + 2) * w]
+    } else {
+        cur
+    };
+    for (((v, &c), &u), &d) in v.iter_mut().zip(cur).zip(up).zip(dn) {
+        *v = ((c == u) & (c == d)) as u8;
+    }
+    e[0] = 1;
+    e[w] = 1;
+    for (e, p) in e[1..w].iter_mut().zip(cur.windows(2)) {
+        *e = (p[0] == p[1]) as u8;
+    }
 }
 
 /// 3×3 majority (mode) filter on labels; ties keep the pixel's own label, otherwise the first
 /// in scan order.
 fn majority_pass(w: usize, h: usize, labels: &[u32], out: &mut [u32]) {
-    out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
-        let ys = y.saturating_sub(1)..(y + 2).min(h);
-        for (x, o) in row.iter_mut().enumerate() {
-            let own = labels[y * w + x];
-            let xs = x.saturating_sub(1)..(x + 2).min(w);
-            let mut vals = [own; 9];
-            let mut k = 0;
-            let mut n_own = 0;
-            for yy in ys.clone() {
-                for &l in &labels[yy * w + xs.start..yy * w + xs.end] {
-                    n_own += (l == own) as usize;
-                    vals[k] = l;
-                    k += 1;
-                }
-            }
-            // No other label can outnumber one that holds half the window.
-            if 2 * n_own >= k {
-                *o = own;
-                continue;
-            }
-            // Distinct labels with their counts (own first, so it wins ties).
-            let mut distinct = [(own, n_own); 9];
-            let mut m = 1;
-            for &l in &vals[..k] {
-                if l == own {
+    let init = || (vec![0u8; w], vec![0u8; w + 1]);
+    out.par_chunks_mut(w)
+        .enumerate()
+        .for_each_init(init, |(v, e), (y, row)| {
+            let ys = y.saturating_sub(1)..(y + 2).min(h);
+            row.copy_from_slice(&labels[y * w..(y + 1) * w]);
+            uniform(labels, w, h, y, v, e);
+            for (x, o) in row.iter_mut().enumerate() {
+                // A uniform 3×3 window keeps its label.
+                let left = if x > 0 { v[x - 1] } else { 1 };
+                let right = if x + 1 < w { v[x + 1] } else { 1 };
+                if v[x] & e[x] & e[x + 1] & left & right != 0 {
                     continue;
                 }
-                match distinct[1..m].iter_mut().find(|d| d.0 == l) {
-                    Some(d) => d.1 += 1,
-                    None => {
-                        distinct[m] = (l, 1);
-                        m += 1;
+                let own = labels[y * w + x];
+                let xs = x.saturating_sub(1)..(x + 2).min(w);
+                let mut vals = [own; 9];
+                let mut k = 0;
+                let mut n_own = 0;
+                for yy in ys.clone() {
+                    for &l in &labels[yy * w + xs.start..yy * w + xs.end] {
+                        n_own += (l == own) as usize;
+                        vals[k] = l;
+                        k += 1;
                     }
                 }
-            }
-            let mut best = distinct[0];
-            for &d in &distinct[1..m] {
-                if d.1 > best.1 {
-                    best = d;
+                // No other label can outnumber one that holds half the window.
+                if 2 * n_own >= k {
+                    *o = own;
+                    continue;
                 }
+                // Distinct labels with their counts (own first, so it wins ties).
+                let mut distinct = [(own, n_own); 9];
+                let mut m = 1;
+                for &l in &vals[..k] {
+                    if l == own {
+                        continue;
+                    }
+                    match distinct[1..m].iter_mut().find(|d| d.0 == l) {
+                        Some(d) => d.1 += 1,
+                        None => {
+                            distinct[m] = (l, 1);
+                            m += 1;
+                        }
+                    }
+                }
+                let mut best = distinct[0];
+                for &d in &distinct[1..m] {
+                    if d.1 > best.1 {
+                        best = d;
+                    }
+                }
+                *o = best.0;
             }
-            *o = best.0;
-        }
-    });
+        });
 }
 
-/// Relabels every 4-connected piece of equal labels with its own label.
-fn connected_components(w: usize, h: usize, labels: &[u32]) -> Vec<u32> {
-    let mut comp = vec![u32::MAX; w * h];
-    let mut stack = Vec::new();
-    let mut next = 0u32;
-    for start in 0..w * h {
-        if comp[start] != u32::MAX {
-            continue;
-        }
-        let l = labels[start];
-        comp[start] = next;
-        stack.push(start);
-        while let Some(i) = stack.pop() {
-            let (x, y) = (i % w, i / w);
-            let mut visit = |j: usize| {
-                if comp[j] == u32::MAX && labels[j] == l {
-                    comp[j] = next;
-                    stack.push(j);
-                }
-            };
-            if x > 0 {
-                visit(i - 1);
-            }
-            if x + 1 < w {
-                visit(i + 1);
-            }
-            if y > 0 {
-                visit(i - w);
-            }
-            if y + 1 < h {
-                visit(i + w);
+/// A horizontal run of equal labels.
+#[derive(Clone, Copy)]
+struct LabelRun {
+    x0: u32,
+    x1: u32,
+    label: u32,
+}
+
+/// The label runs of every row, with the index of each row's first run (`h + 1` entries).
+fn label_runs(w: usize, h: usize, labels: &[u32]) -> (Vec<LabelRun>, Vec<usize>) {
+    let mut runs = Vec::with_capacity(w * h / 4);
+    let mut starts = Vec::with_capacity(h + 1);
+    for row in labels.chunks_exact(w) {
+        starts.push(runs.len());
+        let mut x0 = 0;
+        for x in 1..=w {
+            if x == w || row[x] != row[x0] {
+                runs.push(LabelRun {
+                    x0: x0 as u32,
+                    x1: x as u32,
+                    label: row[x0],
+                });
+                x0 = x;
             }
         }
-        next += 1;
     }
-    comp
+    starts.push(runs.len());
+    (runs, starts)
+}
+
+/// Calls `f(i, j)` for every pair of runs on rows `y − 1` (i) and `y` (j) that touch vertically.
+fn overlaps(runs: &[LabelRun], starts: &[usize], y: usize, mut f: impl FnMut(usize, usize)) {
+    let (mut i, mut j) = (starts[y - 1], starts[y]);
+    let (ie, je) = (starts[y], starts[y + 1]);
+    while i < ie && j < je {
+        if runs[i].x0 < runs[j].x1 && runs[j].x0 < runs[i].x1 {
+            f(i, j);
+        }
+        if runs[i].x1 <= runs[j].x1 {
+            i += 1;
+        } else {
+            j += 1;
+        }
+    }
 }
 
 fn find(parent: &mut [u32], mut a: u32) -> u32 {
     while parent[a as usize] != a {
-        let p = parent[a as usize];
-        parent[a as usize] = parent[p as usize];
+        let p = parent[parent[a as usize] as usize];
+        parent[a as usize] = p;
         a = p;
     }
     a
 }
 
-/// Merges connected pieces smaller than `min` pixels into the adjacent piece with the closest
-/// mean colour, until none is left (or none can merge). Pieces stay connected: only adjacent
-/// pieces are joined.
-fn merge_small(img: &Plane, comps: &mut [u32], min: usize) {
+/// Joins the sets of `a` and `b` under the smaller root; returns false when already joined.
+fn union(parent: &mut [u32], a: u32, b: u32) -> bool {
+    let (ra, rb) = (find(parent, a), find(parent, b));
+    if ra == rb {
+        return false;
+    }
+    parent[ra.max(rb) as usize] = ra.min(rb);
+    true
+}
+
+/// Splits every label into its 4-connected pieces and merges pieces smaller than `min` pixels
+/// into the adjacent piece with the closest mean colour (repeatedly, as merged pieces may still
+/// be small). Only adjacent pieces are joined, so every result is connected. Works on runs:
+/// union-find over runs for the pieces, then over pieces for the merging.
+fn connected_pieces(img: &Plane, labels: &[u32], min: usize) -> Vec<u32> {
     let (w, h, ch) = (img.w, img.h, img.ch);
-    for _ in 0..8 {
-        let n = comps.iter().max().map_or(0, |&m| m as usize + 1);
-        let mut size = vec![0usize; n];
-        let mut sum = vec![0u64; n * ch];
-        for (i, &l) in comps.iter().enumerate() {
-            size[l as usize] += 1;
-            for c in 0..ch {
-                sum[l as usize * ch + c] += img.data[i * ch + c] as u64;
+    let (runs, starts) = label_runs(w, h, labels);
+    let mut parent: Vec<u32> = (0..runs.len() as u32).collect();
+    for y in 1..h {
+        overlaps(&runs, &starts, y, |i, j| {
+            if runs[i].label == runs[j].label {
+                union(&mut parent, i as u32, j as u32);
+            }
+        });
+    }
+    // Compact piece ids per run.
+    let mut piece_of_root = vec![u32::MAX; runs.len()];
+    let mut piece = vec![0u32; runs.len()];
+    let mut n = 0u32;
+    for (r, p) in piece.iter_mut().enumerate() {
+        let root = find(&mut parent, r as u32) as usize;
+        if piece_of_root[root] == u32::MAX {
+            piece_of_root[root] = n;
+            n += 1;
+        }
+        *p = piece_of_root[root];
+    }
+    let n = n as usize;
+    // Sizes and colour sums per piece.
+    let mut size = vec![0u64; n];
+    let mut sum = vec![0u64; n * ch];
+    for y in 0..h {
+        for r in starts[y]..starts[y + 1] {
+            let p = piece[r] as usize;
+            let run = runs[r];
+            size[p] += (run.x1 - run.x0) as u64;
+            let px = &img.data[(y * w + run.x0 as usize) * ch..(y * w + run.x1 as usize) * ch];
+            for v in px.chunks_exact(ch) {
+                for (s, &v) in sum[p * ch..(p + 1) * ch].iter_mut().zip(v) {
+                    *s += v as u64;
+                }
             }
         }
-        let small: Vec<bool> = size.iter().map(|&s| s > 0 && s < min).collect();
-        if !small.contains(&true) {
-            return;
-        }
-        // (small piece, neighbour) pairs along every boundary.
+    }
+    if size.iter().any(|&s| (s as usize) < min) {
+        // Adjacent piece pairs: neighbouring runs of a row, touching runs of consecutive rows.
         let mut pairs = Vec::new();
         for y in 0..h {
-            for x in 0..w {
-                let a = comps[y * w + x];
-                let mut edge = |b: u32| {
-                    if a != b {
-                        if small[a as usize] {
-                            pairs.push((a, b));
-                        }
-                        if small[b as usize] {
-                            pairs.push((b, a));
-                        }
-                    }
-                };
-                if x + 1 < w {
-                    edge(comps[y * w + x + 1]);
-                }
-                if y + 1 < h {
-                    edge(comps[(y + 1) * w + x]);
-                }
+            for r in starts[y] + 1..starts[y + 1] {
+                pairs.push((piece[r - 1], piece[r]));
             }
+            if y > 0 {
+                overlaps(&runs, &starts, y, |i, j| {
+                    if piece[i] != piece[j] {
+                        pairs.push((piece[i], piece[j]));
+                    }
+                });
+            }
+        }
+        for p in &mut pairs {
+            *p = (p.0.min(p.1), p.0.max(p.1));
         }
         pairs.sort_unstable();
         pairs.dedup();
-        let mean = |l: u32, c: usize| sum[l as usize * ch + c] as f64 / size[l as usize] as f64;
         let mut parent: Vec<u32> = (0..n as u32).collect();
-        let mut merged = false;
-        let mut i = 0;
-        while i < pairs.len() {
-            let a = pairs[i].0;
-            let mut best = (f64::INFINITY, u32::MAX);
-            while i < pairs.len() && pairs[i].0 == a {
-                let b = pairs[i].1;
-                let d: f64 = (0..ch).map(|c| (mean(a, c) - mean(b, c)).powi(2)).sum();
-                if d < best.0 {
-                    best = (d, b);
+        let mut best = vec![(f64::INFINITY, u32::MAX); n];
+        for _ in 0..8 {
+            best.fill((f64::INFINITY, u32::MAX));
+            let small = |r: u32, size: &[u64]| (size[r as usize] as usize) < min;
+            for &(a, b) in &pairs {
+                let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
+                if ra == rb {
+                    continue;
                 }
-                i += 1;
+                let d = colour_distance(&sum, &size, ch, ra, rb);
+                for (x, y) in [(ra, rb), (rb, ra)] {
+                    if small(x, &size) && d < best[x as usize].0 {
+                        best[x as usize] = (d, y);
+                    }
+                }
             }
-            let (ra, rb) = (find(&mut parent, a), find(&mut parent, best.1));
-            if ra != rb {
-                parent[ra.max(rb) as usize] = ra.min(rb);
-                merged = true;
+            let mut merged = false;
+            for a in 0..n as u32 {
+                let b = best[a as usize].1;
+                if b == u32::MAX {
+                    continue;
+                }
+                let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
+                if union(&mut parent, ra, rb) {
+                    let (keep, gone) = (ra.min(rb) as usize, ra.max(rb) as usize);
+                    size[keep] += size[gone];
+                    for c in 0..ch {
+                        sum[keep * ch + c] += sum[gone * ch + c];
+                    }
+                    merged = true;
+                }
+            }
+            if !merged {
+                break;
             }
         }
-        if !merged {
-            return;
-        }
-        for l in comps.iter_mut() {
-            *l = find(&mut parent, *l);
+        for p in piece.iter_mut() {
+            *p = find(&mut parent, *p);
         }
     }
+    let mut out = vec![0u32; w * h];
+    for y in 0..h {
+        for r in starts[y]..starts[y + 1] {
+            let run = runs[r];
+            out[y * w + run.x0 as usize..y * w + run.x1 as usize].fill(piece[r]);
+        }
+    }
+    out
+}
+
+fn colour_distance(sum: &[u64], size: &[u64], ch: usize, a: u32, b: u32) -> f64 {
+    let (a, b) = (a as usize, b as usize);
+    let (na, nb) = (size[a] as f64, size[b] as f64);
+    (0..ch)
+        .map(|c| (sum[a * ch + c] as f64 / na - sum[b * ch + c] as f64 / nb).powi(2))
+        .sum()
 }
 
 #[cfg(test)]
@@ -395,10 +506,21 @@ mod tests {
     use super::*;
 
     #[test]
-    fn components_split_disconnected_labels() {
+    fn pieces_split_disconnected_labels_and_merge_small_ones() {
+        let data = vec![10u8, 200, 10, 10, 200, 10];
+        let img = Plane {
+            data: &data,
+            w: 3,
+            h: 2,
+            ch: 1,
+        };
         let labels = vec![0, 1, 0, 0, 1, 0];
-        let c = connected_components(3, 2, &labels);
-        assert_eq!(c, vec![0, 1, 2, 0, 1, 2]);
+        assert_eq!(connected_pieces(&img, &labels, 1), vec![0, 1, 2, 0, 1, 2]);
+        // Pieces of 2 pixels below 3: the middle one joins the first, then both the third.
+        assert_eq!(connected_pieces(&img, &labels, 3), vec![0; 6]);
+        // A U shape of label 0 around label 1 is one piece.
+        let u = vec![0, 1, 0, 0, 0, 0];
+        assert_eq!(connected_pieces(&img, &u, 1), vec![0, 1, 0, 0, 0, 0]);
     }
 
     #[test]
