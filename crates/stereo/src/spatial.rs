@@ -341,8 +341,9 @@ fn enhance(
             RegionClass::ClippedThere => false,
         })
         .collect();
-    let max = params.max_disparity as i32;
-    let v = params.vertical as i32;
+    // Offsets beyond the image cannot overlap it.
+    let max = params.max_disparity.min(w as u32 - 1) as i32;
+    let v = params.vertical.min(h as u32 - 1) as i32;
     let search = Search {
         dx: match view {
             View::Left => (-max, 0),

@@ -230,6 +230,36 @@ fn either_view_may_be_the_short_one_and_blocks_work() {
 }
 
 #[test]
+fn twelve_bit_views_and_huge_search_ranges_work() {
+    let t = truth();
+    let code12 = |e: &Image<f32>, tt: f64| {
+        let data = e
+            .data()
+            .iter()
+            .map(|&e| (e as f64 * tt * 2048.0).round().clamp(0.0, 4095.0) as u16)
+            .collect();
+        CodeImage::new(W, H, 3, 12, hdrkit_core::CodeData::U16(data)).unwrap()
+    };
+    let (left, right) = (code12(&t.left, T_LONG), code12(&t.right, T_SHORT));
+    let r = Response::linear(12, 3).unwrap();
+    let p = SpatialParams {
+        max_disparity: u32::MAX,
+        vertical: 1,
+        ..SpatialParams::default()
+    };
+    let hdr = spatial_hdr(&left, T_LONG, &right, T_SHORT, &r, &p).unwrap();
+    let (dl, dr) = (
+        median_rel_error(&hdr.left, &t.left),
+        median_rel_error(&hdr.right, &t.right),
+    );
+    println!(
+        "12-bit views, search the whole width: median relative error left {dl:.4} right {dr:.4}"
+    );
+    assert!(dl < 0.05 && dr < 0.05);
+    assert_eq!(hdr.left_fetched.bits(), 12);
+}
+
+#[test]
 fn bad_inputs_are_clear_errors() {
     let r = Response::linear(8, 3).unwrap();
     let a = CodeImage::from_u8(8, 6, 3, vec![100; 8 * 6 * 3]).unwrap();
