@@ -55,6 +55,7 @@ enum Command {
     Convert(cmd::convert::Args),
     Simulate(cmd::simulate::Args),
     Capture(cmd::capture::Args),
+    Stereo(cmd::stereo::Args),
     Video(cmd::video::Args),
     Demo(cmd::demo::Args),
 }
@@ -84,6 +85,7 @@ fn main() -> std::process::ExitCode {
         Command::Convert(a) => cmd::convert::run(&ctx, a),
         Command::Simulate(a) => cmd::simulate::run(&ctx, a),
         Command::Capture(a) => cmd::capture::run(&ctx, a),
+        Command::Stereo(a) => cmd::stereo::run(&ctx, a),
         Command::Video(a) => cmd::video::run(&ctx, a),
         Command::Demo(a) => cmd::demo::run(&ctx, a),
     };

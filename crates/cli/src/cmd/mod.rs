@@ -13,5 +13,6 @@ pub mod picture;
 pub mod polar;
 pub mod reexpose;
 pub mod simulate;
+pub mod stereo;
 pub mod tonemap;
 pub mod video;

@@ -1,0 +1,401 @@
+//! `hdrkit stereo`: HDR video from a stereo pair of LDR cameras (seed 002): the spatial mode
+//! (one camera short, the other long: disparity) and the temporal mode (each camera alternating
+//! exposures: motion).
+
+use crate::common::{progress_bar, say, Ctx};
+use anyhow::{bail, Context, Result};
+use clap::{Args as ClapArgs, Subcommand, ValueEnum};
+use hdrkit_core::{CodeImage, Image, Radiance, Response};
+use hdrkit_stereo::spatial::{spatial_hdr, Segmentation, SpatialParams};
+use hdrkit_stereo::Cost;
+use hdrkit_video::{
+    open_preview, open_sink, FrameFormat, FrameSequence, FramesSpec, HdrSink, PreviewSink,
+    RawVideoInfo, TimesSpec,
+};
+use serde_json::json;
+use std::path::{Path, PathBuf};
+
+/// Stereo HDR video from two ordinary cameras.
+///
+///   spatial:  the left camera keeps a long exposure, the right a short one (or the other way
+///             round); every stereo pair gives an HDR left and right view, aligned by
+///             exposure-aware disparity estimation (§3.4).
+///   temporal: each camera cycles through N exposures; every frame gives an HDR frame from it
+///             and the next N−1 frames, aligned by exposure-aware motion estimation (§3.5).
+///
+/// Frames: a folder per camera (numbered images, with an exposures.txt as `hdrkit capture`
+/// writes), a pattern (left_%04d.png, frames/*.tif) or a single image, with times from
+/// --left-times/--right-times (a file, or a list repeated over the frames: 1/240,1/60).
+///
+/// Example:
+///   hdrkit capture --virtual --mode spatial --times 1/150,1/37 --out rig/
+///   hdrkit stereo spatial --left rig/left --right rig/right --response rig/response_true.csv --out hdr/
+#[derive(ClapArgs, Debug)]
+pub struct Args {
+    #[command(subcommand)]
+    pub command: StereoCommand,
+}
+
+/// The `stereo` subcommands.
+#[derive(Subcommand, Debug)]
+pub enum StereoCommand {
+    /// One camera short, the other long: HDR views by disparity estimation (§3.4).
+    Spatial(SpatialArgs),
+}
+
+/// Where the two cameras' frames, their times and the response come from, and where HDR goes.
+#[derive(ClapArgs, Debug)]
+pub struct StereoIo {
+    /// Left camera: folder, pattern (left_%04d.png, *.tif) or one image.
+    #[arg(long, value_name = "FRAMES")]
+    pub left: String,
+    /// Right camera: folder, pattern or one image.
+    #[arg(long, value_name = "FRAMES")]
+    pub right: String,
+    /// Left exposure times: a file (one time, or `file seconds`, per line) or a list repeated
+    /// over the frames (1/60 or 1/240,1/60). Default: exposures.txt in the left folder.
+    #[arg(long, value_name = "FILE|T1,T2,..")]
+    pub left_times: Option<String>,
+    /// Right exposure times, as --left-times.
+    #[arg(long, value_name = "FILE|T1,T2,..")]
+    pub right_times: Option<String>,
+    /// Inverse camera response (hdrkit's CSV, from `hdrkit calibrate`). Default: linear, as the
+    /// seed's cameras (§3.1.2).
+    #[arg(long, value_name = "FILE")]
+    pub response: Option<PathBuf>,
+    /// Output folder: left/ and right/ EXR sequences (NAME_00000.exr), or left.hkrv and
+    /// right.hkrv with --raw.
+    #[arg(short, long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Write raw radiance videos (.hkrv, docs/FORMATS.md) instead of EXR sequences.
+    #[arg(long)]
+    pub raw: bool,
+    /// A tone-mapped side-by-side (left | right) preview: an .mp4 (needs ffmpeg) or a folder of PNGs.
+    #[arg(long, value_name = "FILE|DIR")]
+    pub preview: Option<PathBuf>,
+    /// Frames per second of the preview video.
+    #[arg(long, default_value_t = 30.0)]
+    pub fps: f64,
+    /// Replace existing outputs.
+    #[arg(long)]
+    pub overwrite: bool,
+}
+
+/// Matching cost.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum CostArg {
+    /// Sum of absolute differences on re-exposed images (the seed's choice).
+    Sad,
+    /// Normalised cross-correlation (intensity invariant, slower).
+    Ncc,
+}
+
+/// `stereo spatial`.
+#[derive(ClapArgs, Debug)]
+pub struct SpatialArgs {
+    #[command(flatten)]
+    pub io: StereoIo,
+    /// The seed's traditional matcher: 6×6 blocks, SAD without re-exposure, no region classes,
+    /// no propagation (for comparison).
+    #[arg(long)]
+    pub naive: bool,
+    /// Matching cost.
+    #[arg(long, value_enum, default_value = "sad")]
+    pub cost: CostArg,
+    /// Square blocks of this size instead of the over-segmentation.
+    #[arg(long, value_name = "PIXELS")]
+    pub grid: Option<usize>,
+    /// Match the views as recorded, without re-exposing the short one.
+    #[arg(long)]
+    pub no_reexpose: bool,
+    /// Do not classify regions (every region is matched).
+    #[arg(long)]
+    pub no_classify: bool,
+    /// Do not propagate disparities into regions clipped in the current view.
+    #[arg(long)]
+    pub no_idp: bool,
+    /// Search every offset at full resolution (slower) instead of coarse to fine.
+    #[arg(long)]
+    pub exhaustive: bool,
+    /// Largest disparity searched, pixels.
+    #[arg(long, default_value_t = 50)]
+    pub max_disparity: u32,
+    /// Vertical tolerance, ± pixels.
+    #[arg(long, default_value_t = 2)]
+    pub vertical: u32,
+    /// Also write false-colour disparity maps into DIR/disparity/.
+    #[arg(long)]
+    pub disparity: bool,
+}
+
+pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
+    match a.command {
+        StereoCommand::Spatial(a) => spatial(ctx, a),
+    }
+}
+
+impl StereoIo {
+    /// The two cameras' sequences, checked to hold the same number of frames of one format.
+    fn open(&self) -> Result<(FrameSequence, FrameSequence, FrameFormat)> {
+        let left = open_camera("left", &self.left, self.left_times.as_deref())?;
+        let right = open_camera("right", &self.right, self.right_times.as_deref())?;
+        if left.len() != right.len() {
+            bail!(
+                "the left camera has {} frames ({}), the right {} ({}): a stereo video needs one frame per camera per instant",
+                left.len(),
+                self.left,
+                right.len(),
+                self.right
+            );
+        }
+        let lf = left.check_frames()?;
+        let rf = right.check_frames()?;
+        if lf != rf {
+            bail!(
+                "the views differ: left {}x{}x{} at {} bits ({}), right {}x{}x{} at {} bits ({})",
+                lf.width,
+                lf.height,
+                lf.channels,
+                lf.bits,
+                self.left,
+                rf.width,
+                rf.height,
+                rf.channels,
+                rf.bits,
+                self.right
+            );
+        }
+        Ok((left, right, lf))
+    }
+
+    fn response(&self, format: &FrameFormat) -> Result<Response> {
+        match &self.response {
+            Some(p) => {
+                let r = hdrkit_io::read_response(p)?;
+                if r.channels() != 1 && r.channels() != format.channels {
+                    bail!(
+                        "{}: a {}-channel response for {}-channel frames",
+                        p.display(),
+                        r.channels(),
+                        format.channels
+                    );
+                }
+                Ok(r)
+            }
+            None => Ok(Response::linear(format.bits, format.channels)?),
+        }
+    }
+
+    /// One HDR sink per view.
+    fn sinks(&self, format: &FrameFormat, frames: usize) -> Result<[Box<dyn HdrSink>; 2]> {
+        std::fs::create_dir_all(&self.out)
+            .with_context(|| format!("{}: cannot create folder", self.out.display()))?;
+        let sink = |name: &str, id: u32| -> Result<Box<dyn HdrSink>> {
+            let info = RawVideoInfo {
+                width: format.width as u32,
+                height: format.height as u32,
+                channels: format.channels as u32,
+                frames: frames as u32,
+                exposures: 2,
+                camera_id: id,
+            };
+            let path = if self.raw {
+                self.out.join(format!("{name}.hkrv"))
+            } else {
+                self.out.join(name)
+            };
+            Ok(open_sink(&path, "frame", info, self.overwrite)?)
+        };
+        Ok([sink("left", 0)?, sink("right", 1)?])
+    }
+
+    fn preview(&self, format: &FrameFormat) -> Result<Option<Box<dyn PreviewSink>>> {
+        self.preview
+            .as_ref()
+            .map(|p| {
+                open_preview(p, "preview", 2 * format.width, format.height, self.fps)
+                    .map_err(anyhow::Error::from)
+            })
+            .transpose()
+    }
+}
+
+/// A camera's frames: the times from `times` (a file or a list), else the folder's exposures.txt.
+fn open_camera(name: &str, frames: &str, times: Option<&str>) -> Result<FrameSequence> {
+    let path = Path::new(frames);
+    let spec = FramesSpec::parse(frames);
+    let times = match times {
+        Some(t) if Path::new(t).is_file() => TimesSpec::File(t.into()),
+        Some(t) => TimesSpec::parse_cycle(t)?,
+        None => {
+            let list = if path.is_dir() {
+                path.join("exposures.txt")
+            } else {
+                path.parent()
+                    .unwrap_or(Path::new("."))
+                    .join("exposures.txt")
+            };
+            if !list.is_file() {
+                bail!(
+                    "no exposure times for the {name} camera: pass --{name}-times (a file or a list such as 1/60), or put an exposures.txt beside its frames"
+                );
+            }
+            TimesSpec::File(list)
+        }
+    };
+    if path.is_file() {
+        // One image: a sequence of one frame.
+        let t = match &times {
+            TimesSpec::File(f) => hdrkit_video::read_times_file(f)?,
+            TimesSpec::List(t) | TimesSpec::Cycle(t) => t.clone(),
+        };
+        let Some(&t0) = t.first() else {
+            bail!("no exposure time for {frames}");
+        };
+        return Ok(FrameSequence::new(
+            name,
+            vec![path.to_path_buf()],
+            vec![t0],
+            None,
+        )?);
+    }
+    Ok(FrameSequence::open(name, &spec, &times, None)?)
+}
+
+/// A side-by-side preview frame: left | right, each metered on its own smoothed level.
+struct SideBySide {
+    meters: [crate::cmd::video::SmoothedMeter; 2],
+}
+
+impl SideBySide {
+    fn new() -> SideBySide {
+        let m = || crate::cmd::video::SmoothedMeter::new(0.9, 0.0);
+        SideBySide { meters: [m(), m()] }
+    }
+
+    fn frame(&mut self, left: &Radiance, right: &Radiance) -> Vec<u8> {
+        let (w, h) = (left.width(), left.height());
+        let l = self.meters[0].display(left);
+        let r = self.meters[1].display(right);
+        let mut out = Vec::with_capacity(w * h * 6);
+        for y in 0..h {
+            out.extend_from_slice(&l[y * w * 3..(y + 1) * w * 3]);
+            out.extend_from_slice(&r[y * w * 3..(y + 1) * w * 3]);
+        }
+        out
+    }
+}
+
+/// A disparity map in false colour (viridis, 0 … `max` pixels), as 8-bit RGB codes.
+fn disparity_picture(d: &Image<f32>, max: u32) -> Result<CodeImage> {
+    let map = hdrkit_viz::ColourMap::Viridis.table(256);
+    let data = d
+        .data()
+        .iter()
+        .flat_map(|&v| map[((v / max.max(1) as f32).clamp(0.0, 1.0) * 255.0).round() as usize])
+        .collect();
+    Ok(CodeImage::from_u8(d.width(), d.height(), 3, data)?)
+}
+
+fn spatial(ctx: &Ctx, a: SpatialArgs) -> Result<()> {
+    let (left, right, format) = a.io.open()?;
+    let response = a.io.response(&format)?;
+    let mut params = if a.naive {
+        SpatialParams::naive()
+    } else {
+        SpatialParams::default()
+    };
+    params.cost = match a.cost {
+        CostArg::Sad => Cost::Sad,
+        CostArg::Ncc => Cost::Ncc,
+    };
+    if let Some(block) = a.grid {
+        params.segmentation = Segmentation::Grid { block };
+    }
+    params.reexpose &= !a.no_reexpose;
+    params.classify &= !a.no_classify;
+    params.propagate &= !a.no_idp;
+    params.coarse_to_fine &= !a.exhaustive;
+    params.max_disparity = a.max_disparity;
+    params.vertical = a.vertical;
+
+    let n = left.len();
+    let mut sinks = a.io.sinks(&format, n)?;
+    let mut preview = a.io.preview(&format)?;
+    let mut side = SideBySide::new();
+    let disparity_dir = a.io.out.join("disparity");
+    if a.disparity {
+        std::fs::create_dir_all(&disparity_dir)
+            .with_context(|| format!("{}: cannot create folder", disparity_dir.display()))?;
+    }
+    let bar = progress_bar(ctx, n as u64, "spatial");
+    let mut totals = [0usize; 4];
+    let start = std::time::Instant::now();
+    for i in 0..n {
+        let (l, tl) = left.load(i)?;
+        let (r, tr) = right.load(i)?;
+        let hdr = spatial_hdr(&l, tl, &r, tr, &response, &params).with_context(|| {
+            format!(
+                "frame {i} ({} at {tl} s, {} at {tr} s)",
+                left.paths()[i].display(),
+                right.paths()[i].display()
+            )
+        })?;
+        sinks[0].write(&hdr.left)?;
+        sinks[1].write(&hdr.right)?;
+        if let Some(p) = preview.as_mut() {
+            p.write_rgb8(&side.frame(&hdr.left, &hdr.right))?;
+        }
+        if a.disparity {
+            for (name, d) in [
+                ("left", &hdr.left_disparity),
+                ("right", &hdr.right_disparity),
+            ] {
+                let path = disparity_dir.join(format!("{name}_{i:05}.png"));
+                hdrkit_io::write_codes(&path, &disparity_picture(d, params.max_disparity)?)?;
+            }
+        }
+        for v in [&hdr.report.left, &hdr.report.right] {
+            totals[0] += v.matchable;
+            totals[1] += v.clipped_here;
+            totals[2] += v.clipped_there;
+            totals[3] += v.unfilled;
+        }
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    for s in sinks.iter_mut() {
+        s.finish()?;
+    }
+    if let Some(p) = preview.as_mut() {
+        p.finish()?;
+    }
+    let secs = start.elapsed().as_secs_f64();
+    say(format!(
+        "spatial HDR: {n} stereo frames of {}x{} into {} ({:.2} stereo frames/s); regions matched {}, clipped here {} (propagated), clipped in the other view {}, unreachable {}",
+        format.width,
+        format.height,
+        a.io.out.display(),
+        n as f64 / secs.max(1e-9),
+        totals[0],
+        totals[1],
+        totals[2],
+        totals[3]
+    ));
+    ctx.emit(json!({
+        "command": "stereo spatial",
+        "out": a.io.out,
+        "frames": n,
+        "width": format.width,
+        "height": format.height,
+        "naive": a.naive,
+        "regions": {
+            "matchable": totals[0],
+            "clipped_here": totals[1],
+            "clipped_there": totals[2],
+            "unfilled": totals[3],
+        },
+        "seconds": secs,
+    }));
+    Ok(())
+}
