@@ -1,0 +1,211 @@
+//! Issue 7 acceptance on synthetic truth: the layered virtual scene (known depth, HDR textures
+//! from the real radiance maps in ../shared/data, a moving object, two viewpoints) through a
+//! virtual 8-bit linear camera at the seed's 4:1 exposures.
+
+use hdrkit_core::{CodeImage, Image, Radiance, Response};
+use hdrkit_metrics::{pu21_ssim, LinearHdrDisplay, Pu21Variant};
+use hdrkit_simulate::{Camera, Curve};
+use hdrkit_stereo::spatial::{spatial_hdr, SpatialHdr, SpatialParams};
+use hdrkit_video::{LayeredScene, View};
+
+/// The seed's exposure times (§4: 6.71 ms and four times that).
+const SHORT: f64 = 6.71e-3;
+const LONG: f64 = 4.0 * SHORT;
+const W: usize = 640;
+const H: usize = 480;
+
+/// Textures from the real radiance maps, `None` (with a message) when the data is absent.
+fn real_textures() -> Option<Vec<Radiance>> {
+    let files = [
+        ("debevec_memorial", "memorial.hdr"),
+        ("opencv_hdr_testdata", "tonemap/image.hdr"),
+        (
+            "colour_hdri_tests_datasets",
+            "colour_hdri/recovery/IMG_2601_Blend.exr",
+        ),
+    ];
+    files
+        .iter()
+        .map(|(dir, file)| {
+            let d = hdrkit_core::testdata::dir(dir)?;
+            Some(hdrkit_io::read_radiance(&d.join(file)).expect("shared radiance map reads"))
+        })
+        .collect()
+}
+
+/// The camera, its true inverse response, and the factor from scene radiance to the units a
+/// merge through that response gives (the response is normalised so the middle code maps to 1).
+fn camera() -> (Camera, Response, f32) {
+    let camera = Camera {
+        curve: Curve::Linear,
+        ..Camera::default()
+    };
+    let response = camera.inverse_response(3).unwrap();
+    // Linear: a scene exposure of 1 is the top code, f⁻¹(255).
+    let gauge = response.channel(0)[255] as f32;
+    (camera, response, gauge)
+}
+
+fn scaled(img: &Radiance, k: f32) -> Radiance {
+    let data = img.data().iter().map(|v| v * k).collect();
+    Radiance::from_vec(img.width(), img.height(), img.channels(), data).unwrap()
+}
+
+/// PU21-SSIM of `test` against `truth` through the seed's HDR display (§4.2.1).
+fn pu_ssim(truth: &Radiance, test: &Radiance) -> f64 {
+    let (r, t) = LinearHdrDisplay::default()
+        .apply_pair_srgb(truth, test)
+        .unwrap();
+    pu21_ssim(&r, &t, Pu21Variant::BandingGlare).unwrap()
+}
+
+/// Mean |d − d_true| and the fraction within 1 px over the pixels where `select` holds.
+fn disparity_error(
+    est: &Image<f32>,
+    truth: &Image<f32>,
+    select: impl Fn(usize) -> bool,
+) -> (f64, f64, usize) {
+    let (mut sum, mut within, mut n) = (0.0, 0usize, 0usize);
+    for (i, (e, t)) in est.data().iter().zip(truth.data()).enumerate() {
+        if select(i) {
+            let d = (e - t).abs() as f64;
+            sum += d;
+            within += (d <= 1.0) as usize;
+            n += 1;
+        }
+    }
+    (sum / n.max(1) as f64, within as f64 / n.max(1) as f64, n)
+}
+
+/// Median |log2(test/truth)| of the luminance over the pixels where `select` holds.
+fn log_error(truth: &Radiance, test: &Radiance, select: impl Fn(usize) -> bool) -> f64 {
+    let lum = |p: &[f32]| 0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2];
+    let mut e: Vec<f64> = truth
+        .data()
+        .chunks_exact(3)
+        .zip(test.data().chunks_exact(3))
+        .enumerate()
+        .filter(|(i, _)| select(*i))
+        .map(|(_, (a, b))| ((lum(b).max(1e-9) / lum(a).max(1e-9)) as f64).log2().abs())
+        .collect();
+    e.sort_by(f64::total_cmp);
+    e.get(e.len() / 2).copied().unwrap_or(f64::NAN)
+}
+
+struct SpatialCase {
+    truth: [hdrkit_video::ViewTruth; 2],
+    left: CodeImage,
+    right: CodeImage,
+    response: Response,
+    gauge: f32,
+}
+
+fn spatial_case(textures: &[Radiance]) -> SpatialCase {
+    let scene = LayeredScene::demo(W, H, textures).unwrap();
+    let (camera, response, gauge) = camera();
+    let truth = [View::Left, View::Right].map(|v| scene.render(v, 0.0).unwrap());
+    // The seed's rig: the left camera long, the right short, at the same instant.
+    let left = camera.expose(&truth[0].radiance, LONG, 0).unwrap();
+    let right = camera.expose(&truth[1].radiance, SHORT, 0).unwrap();
+    SpatialCase {
+        truth,
+        left,
+        right,
+        response,
+        gauge,
+    }
+}
+
+/// View `k` (0 left, 1 right) of a result: radiance, disparity, classes.
+fn view(h: &SpatialHdr, k: usize) -> (&Radiance, &Image<f32>, &Image<u8>) {
+    if k == 0 {
+        (&h.left, &h.left_disparity, &h.left_classes)
+    } else {
+        (&h.right, &h.right_disparity, &h.right_classes)
+    }
+}
+
+fn run(case: &SpatialCase, params: &SpatialParams) -> SpatialHdr {
+    spatial_hdr(&case.left, LONG, &case.right, SHORT, &case.response, params).unwrap()
+}
+
+#[test]
+fn spatial_mode_beats_the_naive_matcher_and_idp_helps_clipped_regions() {
+    let Some(textures) = real_textures() else {
+        return;
+    };
+    let case = spatial_case(&textures);
+    let full = run(&case, &SpatialParams::default());
+    let naive = run(&case, &SpatialParams::naive());
+    let no_idp = run(
+        &case,
+        &SpatialParams {
+            propagate: false,
+            ..SpatialParams::default()
+        },
+    );
+    for (k, name) in ["left (long)", "right (short)"].into_iter().enumerate() {
+        let (hdr, d_full, classes) = view(&full, k);
+        let (naive_hdr, d_naive, _) = view(&naive, k);
+        let (no_idp_hdr, d_no_idp, _) = view(&no_idp, k);
+        let truth = scaled(&case.truth[k].radiance, case.gauge);
+        let (ours, base) = (pu_ssim(&truth, hdr), pu_ssim(&truth, naive_hdr));
+        let t = &case.truth[k].disparity;
+        let class = |c: u8| move |i: usize| classes.data()[i] == c;
+        let matchable = disparity_error(d_full, t, class(3));
+        let matchable_naive = disparity_error(d_naive, t, class(3));
+        let clipped = disparity_error(d_full, t, class(2));
+        let clipped_no_idp = disparity_error(d_no_idp, t, class(2));
+        let clipped_naive = disparity_error(d_naive, t, class(2));
+        let rad = [hdr, no_idp_hdr, naive_hdr].map(|h| log_error(&truth, h, class(2)));
+        eprintln!(
+            "{name}: PU21-SSIM {ours:.4} (naive {base:.4}); disparity error, matchable {} px: \
+             mean {:.2} px, {:.1}% within 1 px (naive {:.2} px, {:.1}%); clipped here {} px: \
+             IDP {:.2} px, {:.1}% within 1 px; without IDP {:.2} px, {:.1}%; naive {:.2} px; \
+             radiance there, median |log2|: IDP {:.3}, without {:.3}, naive {:.3}",
+            matchable.2,
+            matchable.0,
+            100.0 * matchable.1,
+            matchable_naive.0,
+            100.0 * matchable_naive.1,
+            clipped.2,
+            clipped.0,
+            100.0 * clipped.1,
+            clipped_no_idp.0,
+            100.0 * clipped_no_idp.1,
+            clipped_naive.0,
+            rad[0],
+            rad[1],
+            rad[2],
+        );
+        assert!(
+            ours > base,
+            "{name}: PU21-SSIM {ours} does not beat the naive matcher's {base}"
+        );
+        assert!(
+            matchable.2 > 0 && clipped.2 > 0,
+            "{name}: the scene has both classes"
+        );
+        assert!(
+            matchable.1 > 0.8,
+            "{name}: matchable regions {:.3} within 1 px",
+            matchable.1
+        );
+        // IDP gives clipped regions their neighbours' disparity: closer to the truth than a
+        // match on no texture, and a better radiance there. (Where a clipped object is nearer
+        // than everything around it, as the demo's lamp is, that disparity stays too small: the
+        // seed's own caveat for IDP, §3.4.3.1.)
+        assert!(
+            clipped.0 < 0.9 * clipped_no_idp.0,
+            "{name}: IDP {:.2} px vs {:.2} px without",
+            clipped.0,
+            clipped_no_idp.0
+        );
+        assert!(
+            rad[0] < rad[1],
+            "{name}: radiance in clipped regions {} vs {} without IDP",
+            rad[0],
+            rad[1]
+        );
+    }
+}
