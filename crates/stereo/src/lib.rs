@@ -27,6 +27,7 @@ pub mod merge;
 pub mod regions;
 pub mod segment;
 pub mod spatial;
+pub mod study;
 
 pub use classify::{classify, ClipRule, Exposure, RegionClass};
 pub use error::{Result, StereoError};
@@ -40,3 +41,4 @@ pub use segment::{oversegment, SegmentParams};
 pub use spatial::{
     spatial_hdr, Segmentation, SpatialHdr, SpatialParams, SpatialReport, View, ViewReport,
 };
+pub use study::{pair_study, PairStudy, Series};

@@ -209,3 +209,75 @@ fn spatial_mode_beats_the_naive_matcher_and_idp_helps_clipped_regions() {
         );
     }
 }
+
+#[test]
+fn exposure_pair_study_scores_every_pair_in_both_modes() {
+    use hdrkit_stereo::{pair_study, PairStudy, Series};
+    let Some(textures) = real_textures() else {
+        return;
+    };
+    let scene = LayeredScene::demo(320, 240, &textures).unwrap();
+    let (camera, response, gauge) = camera();
+    let truth = [View::Left, View::Right].map(|v| scene.render(v, 0.0).unwrap().radiance);
+    // Six exposures a stop apart around the seed's pair.
+    let times: Vec<f64> = (0..6).map(|k| SHORT / 2.0 * 2f64.powi(k)).collect();
+    let shoot = |r: &Radiance| -> Vec<CodeImage> {
+        times
+            .iter()
+            .enumerate()
+            .map(|(k, &t)| camera.expose(r, t, k as u64).unwrap())
+            .collect()
+    };
+    let (left, right) = (shoot(&truth[0]), shoot(&truth[1]));
+    let reference = scaled(&truth[1], gauge);
+    let score = |r: &Radiance, t: &Radiance| Ok(pu_ssim(r, t));
+    let study = pair_study(
+        &Series {
+            left: &left,
+            right: &right,
+            times: &times,
+        },
+        &response,
+        &SpatialParams::default(),
+        &reference,
+        &score,
+        &|_, _| {},
+    )
+    .unwrap();
+    for (name, table) in [("temporal", &study.temporal), ("spatial", &study.spatial)] {
+        let filled = table.iter().flatten().filter(|v| v.is_some()).count();
+        assert_eq!(filled, 15, "{name}: one score per pair");
+        assert!(table
+            .iter()
+            .enumerate()
+            .all(|(i, row)| row[..=i].iter().all(Option::is_none)));
+    }
+    let (ti, tj, ts) = PairStudy::best(&study.temporal, true).unwrap();
+    let (si, sj, ss) = PairStudy::best(&study.spatial, true).unwrap();
+    eprintln!(
+        "best temporal pair {:.2}/{:.2} ms: {ts:.4}; best spatial pair {:.2}/{:.2} ms: {ss:.4}",
+        1e3 * times[ti],
+        1e3 * times[tj],
+        1e3 * times[si],
+        1e3 * times[sj]
+    );
+    // On a still scene the temporal pair is aligned by construction: it cannot lose (§4.2.3).
+    assert!(ts >= ss, "temporal {ts} vs spatial {ss}");
+    // Both exposures matter: the widest pair beats the narrowest one at the dark end.
+    let (wide, narrow) = (study.temporal[0][5].unwrap(), study.temporal[0][1].unwrap());
+    assert!(wide > narrow, "pair (0,5) {wide} vs (0,1) {narrow}");
+    let bad = Series {
+        left: &left[..3],
+        right: &right,
+        times: &times,
+    };
+    assert!(pair_study(
+        &bad,
+        &response,
+        &SpatialParams::default(),
+        &reference,
+        &score,
+        &|_, _| {}
+    )
+    .is_err());
+}
