@@ -41,6 +41,49 @@ pub struct Args {
 pub enum StereoCommand {
     /// One camera short, the other long: HDR views by disparity estimation (§3.4).
     Spatial(SpatialArgs),
+    /// Which (short, long) exposure pair is best, in both modes: a score for every pair of a
+    /// still exposure series, drawn as heat maps (§4.2.2–4.2.3, Fig. 4.6).
+    Pairs(PairsArgs),
+}
+
+/// `stereo pairs`.
+#[derive(ClapArgs, Debug)]
+pub struct PairsArgs {
+    /// Left camera's exposure series of a still scene: folder (with exposures.txt) or pattern.
+    #[arg(long, value_name = "FRAMES")]
+    pub left: String,
+    /// Right camera's series, the same exposure times.
+    #[arg(long, value_name = "FRAMES")]
+    pub right: String,
+    /// Left exposure times (file or list), default the folder's exposures.txt.
+    #[arg(long, value_name = "FILE|T1,T2,..")]
+    pub left_times: Option<String>,
+    /// Right exposure times, as --left-times.
+    #[arg(long, value_name = "FILE|T1,T2,..")]
+    pub right_times: Option<String>,
+    /// Inverse camera response (hdrkit's CSV). Default: linear.
+    #[arg(long, value_name = "FILE")]
+    pub response: Option<PathBuf>,
+    /// The right view's reference radiance (e.g. a ground truth), in the response's units.
+    /// Default: the hat merge of the whole right series, as in the seed.
+    #[arg(long, value_name = "FILE")]
+    pub reference: Option<PathBuf>,
+    /// Score: PU21-SSIM or PU21-PSNR (dB) of the right HDR view through the seed's HDR display
+    /// (black 0.03, peak 2500 cd/m², §4.2.1).
+    #[arg(long, value_enum, default_value = "pu21-ssim")]
+    pub metric: PairMetric,
+    /// Output folder: pairs_temporal.png, pairs_spatial.png (heat maps) and pairs.csv.
+    #[arg(short, long, value_name = "DIR")]
+    pub out: PathBuf,
+}
+
+/// Score of an exposure pair.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum PairMetric {
+    /// PU21-SSIM (higher is better, 1 = identical).
+    Pu21Ssim,
+    /// PU21-PSNR in dB (higher is better).
+    Pu21Psnr,
 }
 
 /// Where the two cameras' frames, their times and the response come from, and where HDR goes.
@@ -131,6 +174,7 @@ pub struct SpatialArgs {
 pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
     match a.command {
         StereoCommand::Spatial(a) => spatial(ctx, a),
+        StereoCommand::Pairs(a) => pairs(ctx, a),
     }
 }
 
@@ -169,21 +213,7 @@ impl StereoIo {
     }
 
     fn response(&self, format: &FrameFormat) -> Result<Response> {
-        match &self.response {
-            Some(p) => {
-                let r = hdrkit_io::read_response(p)?;
-                if r.channels() != 1 && r.channels() != format.channels {
-                    bail!(
-                        "{}: a {}-channel response for {}-channel frames",
-                        p.display(),
-                        r.channels(),
-                        format.channels
-                    );
-                }
-                Ok(r)
-            }
-            None => Ok(Response::linear(format.bits, format.channels)?),
-        }
+        response_for(self.response.as_deref(), format)
     }
 
     /// One HDR sink per view.
@@ -217,6 +247,25 @@ impl StereoIo {
                     .map_err(anyhow::Error::from)
             })
             .transpose()
+    }
+}
+
+/// The response in `path`, checked against the frames' channels, or a linear one.
+fn response_for(path: Option<&Path>, format: &FrameFormat) -> Result<Response> {
+    match path {
+        Some(p) => {
+            let r = hdrkit_io::read_response(p)?;
+            if r.channels() != 1 && r.channels() != format.channels {
+                bail!(
+                    "{}: a {}-channel response for {}-channel frames",
+                    p.display(),
+                    r.channels(),
+                    format.channels
+                );
+            }
+            Ok(r)
+        }
+        None => Ok(Response::linear(format.bits, format.channels)?),
     }
 }
 
@@ -396,6 +445,145 @@ fn spatial(ctx: &Ctx, a: SpatialArgs) -> Result<()> {
             "unfilled": totals[3],
         },
         "seconds": secs,
+    }));
+    Ok(())
+}
+
+fn pairs(ctx: &Ctx, a: PairsArgs) -> Result<()> {
+    use hdrkit_metrics::{pu21_psnr, pu21_ssim, LinearHdrDisplay, Pu21Variant};
+    use hdrkit_stereo::{pair_study, study::merge_series, PairStudy, Series};
+    let load = |name: &str, frames: &str, times: Option<&str>| -> Result<Vec<(CodeImage, f64)>> {
+        let seq = open_camera(name, frames, times)?;
+        seq.check_frames()?;
+        let mut v = seq.frames().collect::<std::result::Result<Vec<_>, _>>()?;
+        v.sort_by(|x, y| x.1.total_cmp(&y.1));
+        Ok(v)
+    };
+    let left = load("left", &a.left, a.left_times.as_deref())?;
+    let right = load("right", &a.right, a.right_times.as_deref())?;
+    let times: Vec<f64> = right.iter().map(|f| f.1).collect();
+    let same = left.len() == right.len()
+        && left
+            .iter()
+            .zip(&times)
+            .all(|(l, t)| (l.1 - t).abs() <= 1e-6 * t.abs());
+    if !same {
+        bail!(
+            "the two series must have the same exposure times: left {:?} s, right {times:?} s",
+            left.iter().map(|f| f.1).collect::<Vec<_>>()
+        );
+    }
+    let (l, r): (Vec<CodeImage>, Vec<CodeImage>) =
+        left.into_iter().zip(right).map(|(l, r)| (l.0, r.0)).unzip();
+    let (lf, rf) = (FrameFormat::of(&l[0]), FrameFormat::of(&r[0]));
+    if lf != rf {
+        bail!(
+            "the views differ: left {}x{}x{}, right {}x{}x{}",
+            lf.width,
+            lf.height,
+            lf.channels,
+            rf.width,
+            rf.height,
+            rf.channels
+        );
+    }
+    let response = response_for(a.response.as_deref(), &rf)?;
+    let reference = match &a.reference {
+        Some(p) => crate::common::read_radiance(p, false)?,
+        None => merge_series(&r, &times, &response)?,
+    };
+    let display = LinearHdrDisplay::default();
+    let metric = a.metric;
+    let score = move |reference: &Radiance, test: &Radiance| -> hdrkit_stereo::Result<f64> {
+        let scored = display
+            .apply_pair_srgb(reference, test)
+            .and_then(|(r, t)| match metric {
+                PairMetric::Pu21Ssim => pu21_ssim(&r, &t, Pu21Variant::BandingGlare),
+                PairMetric::Pu21Psnr => pu21_psnr(&r, &t, Pu21Variant::BandingGlare, true),
+            });
+        scored.map_err(|e| hdrkit_stereo::StereoError::Parameter(format!("scoring: {e}")))
+    };
+    let n = times.len();
+    let bar = progress_bar(ctx, (n * n.saturating_sub(1) / 2) as u64, "pairs");
+    let study = pair_study(
+        &Series {
+            left: &l,
+            right: &r,
+            times: &times,
+        },
+        &response,
+        &SpatialParams::default(),
+        &reference,
+        &score,
+        &|done, _| bar.set_position(done as u64),
+    )?;
+    bar.finish_and_clear();
+
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("{}: cannot create folder", a.out.display()))?;
+    let metric_name = match a.metric {
+        PairMetric::Pu21Ssim => "PU21-SSIM",
+        PairMetric::Pu21Psnr => "PU21-PSNR dB",
+    };
+    let label = |t: f64| hdrkit_viz::exposure_label(t);
+    for (mode, table) in [("temporal", &study.temporal), ("spatial", &study.spatial)] {
+        let map = hdrkit_viz::HeatMap {
+            title: format!("{mode} mode: {metric_name} of the right view"),
+            row_label: "short exposure".into(),
+            col_label: "long exposure".into(),
+            row_names: times[..n - 1].iter().map(|&t| label(t)).collect(),
+            col_names: times[1..].iter().map(|&t| label(t)).collect(),
+            values: table[..n - 1].iter().map(|row| row[1..].to_vec()).collect(),
+            colour_map: hdrkit_viz::ColourMap::Viridis,
+            decimals: if a.metric == PairMetric::Pu21Ssim {
+                3
+            } else {
+                1
+            },
+            best_is_high: true,
+        };
+        let png = hdrkit_viz::encode_png(&hdrkit_viz::plot_heatmap(&map)?)?;
+        hdrkit_io::write_atomic_bytes(&a.out.join(format!("pairs_{mode}.png")), &png)?;
+    }
+    hdrkit_io::write_atomic(&a.out.join("pairs.csv"), |w| {
+        writeln!(w, "short_s,long_s,temporal,spatial")?;
+        for i in 0..n {
+            for j in i + 1..n {
+                let v =
+                    |t: &[Vec<Option<f64>>]| t[i][j].map_or(String::new(), |v| format!("{v:.6}"));
+                writeln!(
+                    w,
+                    "{},{},{},{}",
+                    times[i],
+                    times[j],
+                    v(&study.temporal),
+                    v(&study.spatial)
+                )?;
+            }
+        }
+        Ok(())
+    })?;
+    let best = |t: &[Vec<Option<f64>>]| {
+        PairStudy::best(t, true)
+            .map(|(i, j, v)| json!({"short_s": times[i], "long_s": times[j], "score": v}))
+    };
+    let (bt, bs) = (best(&study.temporal), best(&study.spatial));
+    say(format!(
+        "{} pairs of {n} exposures scored ({metric_name}); best temporal {}, best spatial {}; heat maps in {}",
+        n * (n - 1) / 2,
+        bt.as_ref().map_or("-".into(), |b| b.to_string()),
+        bs.as_ref().map_or("-".into(), |b| b.to_string()),
+        a.out.display()
+    ));
+    ctx.emit(json!({
+        "command": "stereo pairs",
+        "out": a.out,
+        "metric": metric_name,
+        "times": times,
+        "temporal": study.temporal,
+        "spatial": study.spatial,
+        "best_temporal": bt,
+        "best_spatial": bs,
     }));
     Ok(())
 }
