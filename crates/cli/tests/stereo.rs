@@ -1,0 +1,240 @@
+//! End-to-end: `hdrkit capture --virtual`, `hdrkit stereo spatial|pairs`, `hdrkit video`, and
+//! their answers to bad input.
+
+mod common;
+
+use common::{assert_fails, hdrkit, ok_json, stderr};
+use std::path::{Path, PathBuf};
+
+/// A small virtual capture in `dir/name` (96x64 unless `extra` gives --width).
+fn capture(dir: &Path, name: &str, extra: &[&str]) -> (PathBuf, serde_json::Value) {
+    let out = dir.join(name);
+    let mut args = vec!["--json", "capture", "--virtual", "--height", "64"];
+    if !extra.contains(&"--width") {
+        args.extend_from_slice(&["--width", "96"]);
+    }
+    args.extend_from_slice(&["--out", out.to_str().unwrap()]);
+    args.extend_from_slice(extra);
+    let json = ok_json(&hdrkit(&args, dir));
+    (out, json)
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn files(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn capture_in_lockstep_stays_within_tolerance_and_free_running_drifts() {
+    let tmp = tempfile::tempdir().unwrap();
+    let spatial = [
+        "--mode",
+        "spatial",
+        "--times",
+        "1/150,1/37",
+        "--frames",
+        "200",
+    ];
+    let (rig, sync) = capture(tmp.path(), "sync", &spatial);
+    let tol = sync["lockstep_tolerance_s"].as_f64().unwrap();
+    assert!(sync["max_start_spread_s"].as_f64().unwrap() <= tol);
+    let mut free_args = spatial.to_vec();
+    free_args.extend_from_slice(&["--sync", "free"]);
+    let (_, free) = capture(tmp.path(), "free", &free_args);
+    // The short camera runs ahead by the exposure difference every frame.
+    let last = free["last_start_spread_s"].as_f64().unwrap();
+    assert!(last > 100.0 * tol, "free-running cameras drift: {last} s");
+    assert_eq!(
+        files(&rig.join("left")).len(),
+        201,
+        "200 frames and exposures.txt"
+    );
+    let csv = std::fs::read_to_string(rig.join("capture.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 2 * 200);
+}
+
+#[test]
+fn spatial_mode_keeps_frame_count_and_order() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (rig, _) = capture(
+        tmp.path(),
+        "rig",
+        &[
+            "--mode",
+            "spatial",
+            "--times",
+            "1/150,1/37",
+            "--frames",
+            "3",
+        ],
+    );
+    let out = tmp.path().join("hdr");
+    let o = hdrkit(
+        &[
+            "--json",
+            "stereo",
+            "spatial",
+            "--left",
+            s(&rig.join("left")),
+            "--right",
+            s(&rig.join("right")),
+            "--response",
+            s(&rig.join("response_true.csv")),
+            "--disparity",
+            "--preview",
+            s(&tmp.path().join("preview")),
+            "--out",
+            s(&out),
+        ],
+        tmp.path(),
+    );
+    let j = ok_json(&o);
+    assert_eq!(j["frames"], 3);
+    for view in ["left", "right"] {
+        assert_eq!(
+            files(&out.join(view)),
+            ["frame_00000.exr", "frame_00001.exr", "frame_00002.exr"]
+        );
+    }
+    assert_eq!(files(&out.join("disparity")).len(), 6);
+    assert_eq!(files(&tmp.path().join("preview")).len(), 3);
+    // Raw video output, read back.
+    let raw = tmp.path().join("raw");
+    let o = hdrkit(
+        &[
+            "stereo",
+            "spatial",
+            "--left",
+            s(&rig.join("left")),
+            "--right",
+            s(&rig.join("right")),
+            "--raw",
+            "--out",
+            s(&raw),
+        ],
+        tmp.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let info = ok_json(&hdrkit(
+        &["--json", "video", "info", s(&raw.join("right.hkrv"))],
+        tmp.path(),
+    ));
+    assert_eq!(
+        (info["frames"].as_u64(), info["camera_id"].as_u64()),
+        (Some(3), Some(1))
+    );
+    let back = tmp.path().join("back");
+    let o = hdrkit(
+        &["video", "convert", s(&raw.join("right.hkrv")), s(&back)],
+        tmp.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(files(&back).len(), 3);
+}
+
+#[test]
+fn exposure_pairs_are_scored_and_drawn() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (rig, _) = capture(tmp.path(), "still", &["--frames", "1", "--truth"]);
+    for view in ["left", "right"] {
+        let o = hdrkit(
+            &[
+                "simulate",
+                "--radiance",
+                s(&rig.join(format!("truth/{view}_00000.exr"))),
+                "--times",
+                "0.004,0.012,0.036,0.108",
+                "--curve",
+                "linear",
+                "--out",
+                s(&tmp.path().join(view)),
+            ],
+            tmp.path(),
+        );
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    let out = tmp.path().join("pairs");
+    let j = ok_json(&hdrkit(
+        &[
+            "--json",
+            "stereo",
+            "pairs",
+            "--left",
+            s(&tmp.path().join("left")),
+            "--right",
+            s(&tmp.path().join("right")),
+            "--out",
+            s(&out),
+        ],
+        tmp.path(),
+    ));
+    assert_eq!(
+        files(&out),
+        ["pairs.csv", "pairs_spatial.png", "pairs_temporal.png"]
+    );
+    assert!(
+        j["best_temporal"]["score"].as_f64().unwrap()
+            >= j["best_spatial"]["score"].as_f64().unwrap()
+    );
+}
+
+#[test]
+fn bad_stereo_input_is_refused_and_nothing_is_written() {
+    let tmp = tempfile::tempdir().unwrap();
+    let spatial = [
+        "--mode",
+        "spatial",
+        "--times",
+        "1/150,1/37",
+        "--frames",
+        "3",
+    ];
+    let (rig, _) = capture(tmp.path(), "rig", &spatial);
+    let mut big = vec!["--width", "128"];
+    big.extend_from_slice(&spatial);
+    let (other, _) = capture(tmp.path(), "big", &big);
+    let out = tmp.path().join("hdr");
+    let run = |left: &Path, right: &Path| {
+        hdrkit(
+            &[
+                "stereo",
+                "spatial",
+                "--left",
+                s(left),
+                "--right",
+                s(right),
+                "--out",
+                s(&out),
+            ],
+            tmp.path(),
+        )
+    };
+    // Views of different sizes.
+    let o = run(&rig.join("left"), &other.join("right"));
+    assert_fails(&o, &["views differ", "96x64", "128x64"], Some(&out));
+    // A missing frame.
+    std::fs::remove_file(other.join("left/frame_00001.png")).unwrap();
+    let o = run(&other.join("left"), &other.join("right"));
+    assert_fails(&o, &["frame 1", "missing"], Some(&out));
+    // No times anywhere.
+    std::fs::remove_file(rig.join("right/exposures.txt")).unwrap();
+    let o = run(&rig.join("left"), &rig.join("right"));
+    assert_fails(&o, &["--right-times"], Some(&out));
+    // A truncated raw video.
+    let raw = tmp.path().join("cut.hkrv");
+    std::fs::write(&raw, b"HKRV\x01\0\0\0\x03\0\0\0\0\0\0\0\x40\0\0\0").unwrap();
+    let o = hdrkit(&["video", "info", s(&raw)], tmp.path());
+    assert_fails(&o, &["cut.hkrv", "truncated"], None);
+    // Capture needs --virtual.
+    let o = hdrkit(&["capture", "--out", s(&tmp.path().join("x"))], tmp.path());
+    assert_fails(&o, &["--virtual"], Some(&tmp.path().join("x")));
+}
