@@ -8,6 +8,9 @@
 //! - [`classify`]: the three region classes of §3.4.3.
 //! - [`match_regions`]: winner-takes-all offset search with SAD (Eq. 3.4/3.6) or NCC.
 //! - [`HatMerge`]: the hat-weighted merge of aligned frames (§3.6, Eq. 3.8–3.9).
+//!
+//! The temporal mode (§2.1, §3.5):
+//! - [`motion`]: exposure-aware motion estimation and compensation of one frame to a reference.
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]
 
@@ -16,6 +19,7 @@ mod error;
 pub mod lut;
 pub mod matching;
 pub mod merge;
+pub mod motion;
 pub mod regions;
 
 pub use classify::{classify, ClipRule, Exposure, RegionClass};
@@ -23,4 +27,5 @@ pub use error::{Result, StereoError};
 pub use lut::CodeLut;
 pub use matching::{match_regions, Cost, Match, Search};
 pub use merge::HatMerge;
+pub use motion::{align, Aligned, Aligner, MotionField, MotionParams, MotionReport};
 pub use regions::{Regions, Run};

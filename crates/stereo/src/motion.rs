@@ -1,0 +1,647 @@
+//! Exposure-aware motion estimation and compensation for a fixed camera with moving objects
+//! (seed 002 §3.5): one frame `g` (exposure `t_g`) of a camera is aligned to its reference frame
+//! `f` (exposure `t_f`).
+//!
+//! The pipeline follows the spatial mode's blocks (§3.4.3) with the temporal treatment of each
+//! class:
+//! 1. Matching images in 8 bits ([`CodeLut::to_u8`]), the shorter exposure re-exposed to the
+//!    longer time (§3.3), so both frames show the scene at the same brightness.
+//! 2. [`classify`] of `f`'s regions, with `f` re-exposed to `t_g` as the prediction.
+//! 3. R₃ ([`RegionClass::Matchable`]): a motion vector by [`match_regions`] (SAD) in a window
+//!    of ±`search` pixels. Most of a fixed camera's view is static, so the zero vector is tested
+//!    first and kept when its cost is within [`MotionParams::zero_threshold`]; only the other
+//!    regions are searched. A region whose best cost is still above
+//!    [`MotionParams::reject_threshold`] (typically background that the moving object covers in
+//!    `g`) has no counterpart and keeps its own data, as R₁.
+//! 4. R₂ ([`RegionClass::ClippedHere`]): copied from `g` at zero motion, assuming the clipped
+//!    part does not move.
+//! 5. R₁ ([`RegionClass::ClippedThere`]): `f` re-exposed to `t_g`; its clipped codes get zero
+//!    weight in the hat merge, so the HDR value comes from `f` alone.
+//!
+//! The aligned frame has `g`'s exposure time and `f`'s geometry, at full bit depth, ready for
+//! [`crate::HatMerge`].
+
+use crate::classify::{classify, ClipRule, Exposure, RegionClass};
+use crate::error::{Result, StereoError};
+use crate::lut::CodeLut;
+use crate::matching::{match_regions, Cost, Search};
+use crate::regions::Regions;
+use hdrkit_core::{CodeData, CodeImage, Image, Response};
+use rayon::prelude::*;
+use std::sync::Arc;
+
+/// The largest search radius accepted, in pixels.
+pub const MAX_SEARCH: u32 = 256;
+
+/// Parameters of the motion estimation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MotionParams {
+    /// Side of the square blocks ([`Regions::grid`]), in pixels. Default 16.
+    pub block: usize,
+    /// Search radius: offsets −search..=search on both axes. Default 16.
+    pub search: u32,
+    /// Motion compensation on (default). `false` is the "no motion compensation" baseline of the
+    /// seed's Fig. 3.20(a): zero motion everywhere, the region classes still applied.
+    pub compensate: bool,
+    /// A matchable region keeps the zero vector without a search when its mean absolute
+    /// difference (8-bit units, per value) at zero offset is at most this: sensor noise plus
+    /// the re-exposure's quantisation. Default 4.
+    pub zero_threshold: f32,
+    /// A searched region whose best mean absolute difference is above this has no counterpart
+    /// in the other frame (occluded, or the object changed) and keeps its own data. Default 12.
+    pub reject_threshold: f32,
+    /// When a matching value counts as clipped ([`classify`]).
+    pub clip: ClipRule,
+}
+
+impl Default for MotionParams {
+    fn default() -> Self {
+        MotionParams {
+            block: 16,
+            search: 16,
+            compensate: true,
+            zero_threshold: 4.0,
+            reject_threshold: 12.0,
+            clip: ClipRule::default(),
+        }
+    }
+}
+
+impl MotionParams {
+    /// Checks the ranges of every field.
+    pub fn validate(&self) -> Result<()> {
+        if self.block == 0 {
+            return Err(StereoError::Parameter("block size 0".into()));
+        }
+        if self.search > MAX_SEARCH {
+            return Err(StereoError::Parameter(format!(
+                "search radius {} px is above {MAX_SEARCH}",
+                self.search
+            )));
+        }
+        for (name, v) in [
+            ("zero-motion threshold", self.zero_threshold),
+            ("rejection threshold", self.reject_threshold),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(StereoError::Parameter(format!(
+                    "{name} {v} is not a finite non-negative number"
+                )));
+            }
+        }
+        if !(0.0..1.0).contains(&self.clip.fraction) {
+            return Err(StereoError::Parameter(format!(
+                "clipped fraction {} is outside [0, 1)",
+                self.clip.fraction
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// Per-pixel motion vectors: the aligned frame at (x, y) was read from the other frame at
+/// (x + dx, y + dy).
+#[derive(Clone, Debug, PartialEq)]
+pub struct MotionField {
+    width: usize,
+    height: usize,
+    vectors: Vec<[i16; 2]>,
+}
+
+impl MotionField {
+    /// Width in pixels.
+    pub fn width(&self) -> usize {
+        self.width
+    }
+    /// Height in pixels.
+    pub fn height(&self) -> usize {
+        self.height
+    }
+    /// The (dx, dy) of every pixel, row-major.
+    pub fn vectors(&self) -> &[[i16; 2]] {
+        &self.vectors
+    }
+    /// The (dx, dy) of pixel (x, y).
+    pub fn at(&self, x: usize, y: usize) -> (i32, i32) {
+        let [dx, dy] = self.vectors[y * self.width + x];
+        (dx as i32, dy as i32)
+    }
+}
+
+/// What happened to the regions of one alignment.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct MotionReport {
+    /// Number of regions.
+    pub regions: usize,
+    /// R₁ regions (predicted clipped in the other frame): own data.
+    pub clipped_there: usize,
+    /// R₂ regions (clipped in the reference): copied at zero motion.
+    pub clipped_here: usize,
+    /// R₃ regions (matchable).
+    pub matchable: usize,
+    /// R₃ regions kept at zero motion by the zero-vector test, without a search.
+    pub still: usize,
+    /// R₃ regions searched.
+    pub searched: usize,
+    /// Searched regions with a nonzero vector (the moving mask).
+    pub moved: usize,
+    /// Searched regions without a match below the rejection threshold: own data.
+    pub rejected: usize,
+    /// Pixels in the moving mask.
+    pub moving_pixels: usize,
+}
+
+/// One frame aligned to the reference.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Aligned {
+    /// The other frame warped to the reference's geometry (its exposure time, full depth).
+    pub frame: CodeImage,
+    /// Per-pixel motion vectors (zero where the data is not fetched from a moved position).
+    pub motion: MotionField,
+    /// 1 for the pixels of regions with nonzero motion, 0 elsewhere, row-major.
+    pub moving: Vec<u8>,
+    /// Region counts.
+    pub report: MotionReport,
+}
+
+/// Aligns `g` (taken at `t_g` seconds) to the reference `f` (taken at `t_f`), both codes of one
+/// camera with the inverse `response`. For many frames of one size and pair of times, build an
+/// [`Aligner`] once instead.
+pub fn align(
+    f: &CodeImage,
+    t_f: f64,
+    g: &CodeImage,
+    t_g: f64,
+    response: &Response,
+    params: &MotionParams,
+) -> Result<Aligned> {
+    Aligner::new(
+        response,
+        f.width(),
+        f.height(),
+        f.bits(),
+        f.channels(),
+        t_f,
+        t_g,
+        params,
+    )?
+    .align(f, g)
+}
+
+/// Prepared alignment of frames taken at `t_g` to reference frames taken at `t_f`: the
+/// re-exposure tables and the block grid, built once.
+#[derive(Clone, Debug)]
+pub struct Aligner {
+    regions: Arc<Regions>,
+    params: MotionParams,
+    bits: u8,
+    channels: usize,
+    t_f: f64,
+    t_g: f64,
+    /// `f` to 8 bits at its own time (classification's current image).
+    f_cur: CodeLut,
+    /// `f` re-exposed to `t_g`, 8 bits (classification's prediction).
+    f_pred: CodeLut,
+    /// `g` as matched: re-exposed to `t_f` when it is the shorter one, else as it is; 8 bits.
+    g_match: CodeLut,
+    /// `f` re-exposed to `t_g` at full depth (own data).
+    own: CodeLut,
+}
+
+impl Aligner {
+    /// Tables for `width` × `height` frames of `bits`-bit codes with `channels` channels.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        response: &Response,
+        width: usize,
+        height: usize,
+        bits: u8,
+        channels: usize,
+        t_f: f64,
+        t_g: f64,
+        params: &MotionParams,
+    ) -> Result<Aligner> {
+        params.validate()?;
+        let regions = Arc::new(Regions::grid(width, height, params.block)?);
+        Aligner::with_regions(regions, response, bits, channels, t_f, t_g, params)
+    }
+
+    pub(crate) fn with_regions(
+        regions: Arc<Regions>,
+        response: &Response,
+        bits: u8,
+        channels: usize,
+        t_f: f64,
+        t_g: f64,
+        params: &MotionParams,
+    ) -> Result<Aligner> {
+        params.validate()?;
+        let own = CodeLut::reexpose(response, bits, channels, t_f, t_g)?;
+        let g_match = if t_g < t_f {
+            CodeLut::reexpose(response, bits, channels, t_g, t_f)?.to_u8()
+        } else {
+            CodeLut::identity(bits, channels)?.to_u8()
+        };
+        Ok(Aligner {
+            regions,
+            params: params.clone(),
+            bits,
+            channels,
+            t_f,
+            t_g,
+            f_cur: CodeLut::identity(bits, channels)?.to_u8(),
+            f_pred: own.to_u8(),
+            g_match,
+            own,
+        })
+    }
+
+    /// The block grid.
+    pub fn regions(&self) -> &Regions {
+        &self.regions
+    }
+
+    /// Aligns `g` to `f` (sizes, depth and channels as given to [`Aligner::new`]).
+    pub fn align(&self, f: &CodeImage, g: &CodeImage) -> Result<Aligned> {
+        self.check(f, "reference frame")?;
+        self.check(g, "other frame")?;
+        let f_cur = self.f_cur.apply_u8(f)?;
+        let f_pred = self.f_pred.apply_u8(f)?;
+        let g_match = self.g_match.apply_u8(g)?;
+        self.align_views(&Views {
+            f,
+            g,
+            f_cur: &f_cur,
+            f_pred: &f_pred,
+            g_match: &g_match,
+        })
+    }
+
+    fn check(&self, img: &CodeImage, name: &str) -> Result<()> {
+        let (w, h) = (self.regions.width(), self.regions.height());
+        if img.width() != w || img.height() != h {
+            return Err(StereoError::Mismatch(format!(
+                "{name} is {}x{}, the aligner was built for {w}x{h}",
+                img.width(),
+                img.height()
+            )));
+        }
+        if img.bits() != self.bits || img.channels() != self.channels {
+            return Err(StereoError::Mismatch(format!(
+                "{name} has {}-bit codes with {} channels, the aligner was built for {}-bit codes with {}",
+                img.bits(),
+                img.channels(),
+                self.bits,
+                self.channels
+            )));
+        }
+        Ok(())
+    }
+
+    /// The alignment from prepared 8-bit images (the temporal mode caches them per frame).
+    pub(crate) fn align_views(&self, v: &Views<'_>) -> Result<Aligned> {
+        let regions = &*self.regions;
+        let exposure = if self.t_f > self.t_g {
+            Exposure::Long
+        } else {
+            Exposure::Short
+        };
+        let classes = classify(regions, v.f_cur, v.f_pred, exposure, &self.params.clip)?;
+        let mut report = MotionReport {
+            regions: regions.count(),
+            ..MotionReport::default()
+        };
+        let mut sources: Vec<Source> = classes
+            .iter()
+            .map(|c| match c {
+                RegionClass::ClippedThere => {
+                    report.clipped_there += 1;
+                    Source::Own
+                }
+                RegionClass::ClippedHere => {
+                    report.clipped_here += 1;
+                    Source::Other { dx: 0, dy: 0 }
+                }
+                RegionClass::Matchable => {
+                    report.matchable += 1;
+                    Source::Other { dx: 0, dy: 0 }
+                }
+            })
+            .collect();
+        if self.params.compensate && report.matchable > 0 {
+            // The shorter exposure re-exposed to the longer time: f's prediction when f is the
+            // shorter one, f as it is otherwise (g's table does the same on its side).
+            let f_match = if self.t_f < self.t_g {
+                v.f_pred
+            } else {
+                v.f_cur
+            };
+            let matchable: Vec<bool> = classes
+                .iter()
+                .map(|c| *c == RegionClass::Matchable)
+                .collect();
+            let zero = Search {
+                dx: (0, 0),
+                dy: (0, 0),
+            };
+            let at_zero = match_regions(
+                regions,
+                f_match,
+                v.g_match,
+                &zero,
+                Cost::Sad,
+                Some(&matchable),
+            )?;
+            let moving: Vec<bool> = at_zero
+                .iter()
+                .map(|m| m.is_some_and(|m| m.cost > self.params.zero_threshold))
+                .collect();
+            report.searched = moving.iter().filter(|&&m| m).count();
+            report.still = report.matchable - report.searched;
+            if report.searched > 0 {
+                let r = self.params.search as i32;
+                let window = Search {
+                    dx: (-r, r),
+                    dy: (-r, r),
+                };
+                let found = match_regions(
+                    regions,
+                    f_match,
+                    v.g_match,
+                    &window,
+                    Cost::Sad,
+                    Some(&moving),
+                )?;
+                for (s, m) in found.iter().enumerate() {
+                    let Some(m) = m else { continue };
+                    if m.cost > self.params.reject_threshold {
+                        report.rejected += 1;
+                        sources[s] = Source::Own;
+                    } else {
+                        if m.dx != 0 || m.dy != 0 {
+                            report.moved += 1;
+                        }
+                        sources[s] = Source::Other { dx: m.dx, dy: m.dy };
+                    }
+                }
+            }
+        } else {
+            report.still = report.matchable;
+        }
+        let (frame, motion, moving) = self.assemble(v.f, v.g, &sources)?;
+        report.moving_pixels = moving.iter().map(|&m| m as usize).sum();
+        Ok(Aligned {
+            frame,
+            motion,
+            moving,
+            report,
+        })
+    }
+
+    /// One fused pass over the rows: the aligned codes, the motion field and the moving mask.
+    fn assemble(
+        &self,
+        f: &CodeImage,
+        g: &CodeImage,
+        sources: &[Source],
+    ) -> Result<(CodeImage, MotionField, Vec<u8>)> {
+        let regions = &*self.regions;
+        let (w, h, ch) = (regions.width(), regions.height(), self.channels);
+        let mut motion = vec![[0i16; 2]; w * h];
+        let mut moving = vec![0u8; w * h];
+        let ctx = Assemble {
+            labels: regions.labels(),
+            sources,
+            own: &self.own,
+            w,
+            h,
+            ch,
+        };
+        let data = match (f.data(), g.data()) {
+            (CodeData::U8(fd), CodeData::U8(gd)) => {
+                let mut out = vec![0u8; fd.len()];
+                ctx.run(fd, gd, &mut out, &mut motion, &mut moving, |z| z as u8);
+                CodeData::U8(out)
+            }
+            (CodeData::U16(fd), CodeData::U16(gd)) => {
+                let mut out = vec![0u16; fd.len()];
+                ctx.run(fd, gd, &mut out, &mut motion, &mut moving, |z| z);
+                CodeData::U16(out)
+            }
+            _ => {
+                return Err(StereoError::Mismatch(
+                    "the two frames store their codes in different widths".into(),
+                ))
+            }
+        };
+        let frame = CodeImage::new(w, h, ch, self.bits, data)?;
+        Ok((
+            frame,
+            MotionField {
+                width: w,
+                height: h,
+                vectors: motion,
+            },
+            moving,
+        ))
+    }
+
+    /// Reference exposure time.
+    pub fn t_f(&self) -> f64 {
+        self.t_f
+    }
+    /// Exposure time of the frames aligned.
+    pub fn t_g(&self) -> f64 {
+        self.t_g
+    }
+}
+
+/// The 8-bit images an alignment reads, with the frames they came from.
+pub(crate) struct Views<'a> {
+    pub f: &'a CodeImage,
+    pub g: &'a CodeImage,
+    /// `f` in 8 bits at its own time.
+    pub f_cur: &'a Image<u8>,
+    /// `f` re-exposed to `t_g`, 8 bits.
+    pub f_pred: &'a Image<u8>,
+    /// `g` re-exposed to `t_f` when shorter, as it is otherwise; 8 bits.
+    pub g_match: &'a Image<u8>,
+}
+
+/// Where a region's aligned data comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Source {
+    /// The reference re-exposed to the other frame's time.
+    Own,
+    /// The other frame at (x + dx, y + dy).
+    Other { dx: i32, dy: i32 },
+}
+
+struct Assemble<'a> {
+    labels: &'a [u32],
+    sources: &'a [Source],
+    own: &'a CodeLut,
+    w: usize,
+    h: usize,
+    ch: usize,
+}
+
+impl Assemble<'_> {
+    fn run<T>(
+        &self,
+        f: &[T],
+        g: &[T],
+        out: &mut [T],
+        motion: &mut [[i16; 2]],
+        moving: &mut [u8],
+        put: impl Fn(u16) -> T + Sync,
+    ) where
+        T: Copy + Into<u16> + Send + Sync,
+    {
+        let (w, h, ch) = (self.w, self.h, self.ch);
+        let row_len = w * ch;
+        out.par_chunks_mut(row_len)
+            .zip(motion.par_chunks_mut(w))
+            .zip(moving.par_chunks_mut(w))
+            .enumerate()
+            .for_each(|(y, ((out_row, motion_row), moving_row))| {
+                let labels = &self.labels[y * w..(y + 1) * w];
+                let f_row = &f[y * row_len..(y + 1) * row_len];
+                for (x, &s) in labels.iter().enumerate() {
+                    let o = &mut out_row[x * ch..(x + 1) * ch];
+                    let fetched = match self.sources[s as usize] {
+                        Source::Own => None,
+                        Source::Other { dx, dy } => {
+                            let xs = x as i64 + dx as i64;
+                            let ys = y as i64 + dy as i64;
+                            if xs >= 0 && ys >= 0 && (xs as usize) < w && (ys as usize) < h {
+                                let i = (ys as usize * w + xs as usize) * ch;
+                                o.copy_from_slice(&g[i..i + ch]);
+                                if dx != 0 || dy != 0 {
+                                    motion_row[x] = [dx as i16, dy as i16];
+                                    moving_row[x] = 1;
+                                }
+                                Some(())
+                            } else {
+                                None
+                            }
+                        }
+                    };
+                    if fetched.is_none() {
+                        let fp = &f_row[x * ch..(x + 1) * ch];
+                        for (c, (o, &z)) in o.iter_mut().zip(fp).enumerate() {
+                            *o = put(self.own.get(z.into(), c));
+                        }
+                    }
+                }
+            });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Linear 8-bit codes of a radiance function at time `t`: z = round(E · t · 128).
+    fn capture(w: usize, h: usize, t: f64, e: impl Fn(usize, usize) -> f64) -> CodeImage {
+        let mut data = Vec::with_capacity(w * h);
+        for y in 0..h {
+            for x in 0..w {
+                data.push((e(x, y) * t * 128.0).round().clamp(0.0, 255.0) as u8);
+            }
+        }
+        CodeImage::from_u8(w, h, 1, data).unwrap()
+    }
+
+    fn texture(x: usize, y: usize) -> f64 {
+        let v = ((x as u32).wrapping_mul(73856093) ^ (y as u32).wrapping_mul(19349663))
+            .wrapping_mul(2654435761)
+            >> 24;
+        0.1 + 0.3 * v as f64 / 255.0
+    }
+
+    #[test]
+    fn a_moved_block_is_found_and_the_static_rest_copied() {
+        // A textured 16x16 object at block (1, 1) in f, moved by (+5, −3) in g.
+        let (w, h) = (64, 48);
+        let obj = |x: usize, y: usize, ox: usize, oy: usize| {
+            (x >= ox && x < ox + 16 && y >= oy && y < oy + 16)
+                .then(|| 0.5 * texture(x - ox + 7, y - oy + 3))
+        };
+        let scene = |ox, oy| move |x, y| obj(x, y, ox, oy).unwrap_or_else(|| texture(x, y));
+        let (t_f, t_g) = (2.0, 1.0);
+        let f = capture(w, h, t_f, scene(16, 16));
+        let g = capture(w, h, t_g, scene(21, 13));
+        let r = Response::linear(8, 1).unwrap();
+        let a = align(&f, t_f, &g, t_g, &r, &MotionParams::default()).unwrap();
+        assert_eq!(a.motion.at(20, 20), (5, -3));
+        assert_eq!(a.moving[20 * w + 20], 1);
+        assert_eq!(a.motion.at(50, 40), (0, 0));
+        assert_eq!(a.report.moved, 1, "{:?}", a.report);
+        // The object's block reads g's object; the untouched blocks are g itself.
+        for (x, y) in [(16, 16), (31, 31), (40, 5), (63, 47)] {
+            let (dx, dy) = a.motion.at(x, y);
+            let (xs, ys) = ((x as i32 + dx) as usize, (y as i32 + dy) as usize);
+            assert_eq!(
+                a.frame.code(y * w + x, 0),
+                g.code(ys * w + xs, 0),
+                "pixel ({x}, {y})"
+            );
+        }
+        let baseline = MotionParams {
+            compensate: false,
+            ..MotionParams::default()
+        };
+        let b = align(&f, t_f, &g, t_g, &r, &baseline).unwrap();
+        assert_eq!(b.report.moving_pixels, 0);
+        assert_eq!(b.frame, g, "no compensation: g as it is");
+    }
+
+    #[test]
+    fn clipped_regions_follow_their_class() {
+        // f is long: a white block (R2, from g at zero motion) and a dark block that re-exposes
+        // to black in the short g (R1, f's own data re-exposed).
+        let (w, h) = (32, 16);
+        let e = |x: usize, _y: usize| if x < 16 { 1.0 } else { 0.004 };
+        let (t_f, t_g) = (4.0, 1.0);
+        let f = capture(w, h, t_f, e);
+        let g = capture(w, h, t_g, e);
+        let r = Response::linear(8, 1).unwrap();
+        let a = align(&f, t_f, &g, t_g, &r, &MotionParams::default()).unwrap();
+        assert_eq!((a.report.clipped_here, a.report.clipped_there), (1, 1));
+        assert_eq!(a.frame.code(0, 0), g.code(0, 0));
+        let own = CodeLut::reexpose(&r, 8, 1, t_f, t_g).unwrap();
+        assert_eq!(a.frame.code(20, 0), own.get(f.code(20, 0), 0));
+    }
+
+    #[test]
+    fn bad_input_is_an_error() {
+        let r = Response::linear(8, 1).unwrap();
+        let f = CodeImage::from_u8(8, 8, 1, vec![100; 64]).unwrap();
+        let g = CodeImage::from_u8(8, 4, 1, vec![100; 32]).unwrap();
+        let p = MotionParams::default();
+        assert!(align(&f, 1.0, &g, 2.0, &r, &p).is_err(), "sizes differ");
+        let rgb = CodeImage::from_u8(8, 8, 3, vec![100; 192]).unwrap();
+        assert!(
+            align(&f, 1.0, &rgb, 2.0, &r, &p).is_err(),
+            "channels differ"
+        );
+        assert!(align(&f, 0.0, &f, 2.0, &r, &p).is_err(), "time 0");
+        for bad in [
+            MotionParams {
+                block: 0,
+                ..p.clone()
+            },
+            MotionParams {
+                search: MAX_SEARCH + 1,
+                ..p.clone()
+            },
+            MotionParams {
+                zero_threshold: f32::NAN,
+                ..p.clone()
+            },
+        ] {
+            assert!(align(&f, 1.0, &f, 2.0, &r, &bad).is_err(), "{bad:?}");
+        }
+    }
+}
