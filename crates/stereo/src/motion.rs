@@ -12,7 +12,9 @@
 //!    first and kept when its cost is within [`MotionParams::zero_threshold`]; only the other
 //!    regions are searched. A region whose best cost is still above
 //!    [`MotionParams::reject_threshold`] (typically background that the moving object covers in
-//!    `g`) has no counterpart and keeps its own data, as R₁.
+//!    `g`) has no counterpart and keeps its own data, as R₁. Within a matched region, a pixel
+//!    whose fetched value disagrees with its own (the block straddles the object's edge) keeps
+//!    its own data too ([`MotionParams::pixel_threshold`]).
 //! 4. R₂ ([`RegionClass::ClippedHere`]): copied from `g` at zero motion, assuming the clipped
 //!    part does not move.
 //! 5. R₁ ([`RegionClass::ClippedThere`]): `f` re-exposed to `t_g`; its clipped codes get zero
@@ -48,8 +50,13 @@ pub struct MotionParams {
     /// the re-exposure's quantisation. Default 4.
     pub zero_threshold: f32,
     /// A searched region whose best mean absolute difference is above this has no counterpart
-    /// in the other frame (occluded, or the object changed) and keeps its own data. Default 12.
+    /// in the other frame (occluded, or the object changed) and keeps its own data. Default 20.
     pub reject_threshold: f32,
+    /// Per-pixel check of a matched region (with compensation on): a pixel whose matching
+    /// values differ from the fetched ones by more than this in any channel (8-bit units) keeps
+    /// its own data. A block that straddles the moving object's edge thus takes the object from
+    /// the other frame and keeps its own background. 255 turns the check off. Default 32.
+    pub pixel_threshold: u8,
     /// When a matching value counts as clipped ([`classify`]).
     pub clip: ClipRule,
 }
@@ -61,7 +68,8 @@ impl Default for MotionParams {
             search: 16,
             compensate: true,
             zero_threshold: 4.0,
-            reject_threshold: 12.0,
+            reject_threshold: 20.0,
+            pixel_threshold: 32,
             clip: ClipRule::default(),
         }
     }
@@ -320,22 +328,26 @@ impl Aligner {
                 }
                 RegionClass::ClippedHere => {
                     report.clipped_here += 1;
-                    Source::Other { dx: 0, dy: 0 }
+                    Source::Copy
                 }
                 RegionClass::Matchable => {
                     report.matchable += 1;
-                    Source::Other { dx: 0, dy: 0 }
+                    if self.params.compensate {
+                        Source::Other { dx: 0, dy: 0 }
+                    } else {
+                        Source::Copy
+                    }
                 }
             })
             .collect();
+        // The shorter exposure re-exposed to the longer time: f's prediction when f is the
+        // shorter one, f as it is otherwise (g's table does the same on its side).
+        let f_match = if self.t_f < self.t_g {
+            v.f_pred
+        } else {
+            v.f_cur
+        };
         if self.params.compensate && report.matchable > 0 {
-            // The shorter exposure re-exposed to the longer time: f's prediction when f is the
-            // shorter one, f as it is otherwise (g's table does the same on its side).
-            let f_match = if self.t_f < self.t_g {
-                v.f_pred
-            } else {
-                v.f_cur
-            };
             let matchable: Vec<bool> = classes
                 .iter()
                 .map(|c| *c == RegionClass::Matchable)
@@ -388,7 +400,7 @@ impl Aligner {
         } else {
             report.still = report.matchable;
         }
-        let (frame, motion, moving) = self.assemble(v.f, v.g, &sources)?;
+        let (frame, motion, moving) = self.assemble(v, f_match, &sources)?;
         report.moving_pixels = moving.iter().map(|&m| m as usize).sum();
         Ok(Aligned {
             frame,
@@ -401,10 +413,11 @@ impl Aligner {
     /// One fused pass over the rows: the aligned codes, the motion field and the moving mask.
     fn assemble(
         &self,
-        f: &CodeImage,
-        g: &CodeImage,
+        v: &Views<'_>,
+        f_match: &Image<u8>,
         sources: &[Source],
     ) -> Result<(CodeImage, MotionField, Vec<u8>)> {
+        let (f, g) = (v.f, v.g);
         let regions = &*self.regions;
         let (w, h, ch) = (regions.width(), regions.height(), self.channels);
         let mut motion = vec![[0i16; 2]; w * h];
@@ -413,6 +426,9 @@ impl Aligner {
             labels: regions.labels(),
             sources,
             own: &self.own,
+            f_match: f_match.data(),
+            g_match: v.g_match.data(),
+            pixel_threshold: self.params.pixel_threshold,
             w,
             h,
             ch,
@@ -473,7 +489,11 @@ pub(crate) struct Views<'a> {
 enum Source {
     /// The reference re-exposed to the other frame's time.
     Own,
-    /// The other frame at (x + dx, y + dy).
+    /// The other frame at the same position, unchecked (clipped in the reference, or no
+    /// compensation).
+    Copy,
+    /// The other frame at (x + dx, y + dy), where its matching values agree with the
+    /// reference's (own data elsewhere).
     Other { dx: i32, dy: i32 },
 }
 
@@ -481,12 +501,25 @@ struct Assemble<'a> {
     labels: &'a [u32],
     sources: &'a [Source],
     own: &'a CodeLut,
+    f_match: &'a [u8],
+    g_match: &'a [u8],
+    pixel_threshold: u8,
     w: usize,
     h: usize,
     ch: usize,
 }
 
 impl Assemble<'_> {
+    /// Whether the reference's matching values at value index `k` and the other frame's at
+    /// `i` agree within the pixel threshold in every channel.
+    #[inline]
+    fn agrees(&self, k: usize, i: usize) -> bool {
+        let t = self.pixel_threshold;
+        let a = &self.f_match[k..k + self.ch];
+        let b = &self.g_match[i..i + self.ch];
+        a.iter().zip(b).all(|(&p, &q)| p.abs_diff(q) <= t)
+    }
+
     fn run<T>(
         &self,
         f: &[T],
@@ -510,24 +543,35 @@ impl Assemble<'_> {
                 for (x, &s) in labels.iter().enumerate() {
                     let o = &mut out_row[x * ch..(x + 1) * ch];
                     let fetched = match self.sources[s as usize] {
-                        Source::Own => None,
+                        Source::Own => false,
+                        Source::Copy => {
+                            let i = (y * w + x) * ch;
+                            o.copy_from_slice(&g[i..i + ch]);
+                            true
+                        }
                         Source::Other { dx, dy } => {
                             let xs = x as i64 + dx as i64;
                             let ys = y as i64 + dy as i64;
-                            if xs >= 0 && ys >= 0 && (xs as usize) < w && (ys as usize) < h {
-                                let i = (ys as usize * w + xs as usize) * ch;
+                            let inside =
+                                xs >= 0 && ys >= 0 && (xs as usize) < w && (ys as usize) < h;
+                            let i = (ys.max(0) as usize * w + xs.max(0) as usize) * ch;
+                            let k = (y * w + x) * ch;
+                            if inside && self.agrees(k, i) {
                                 o.copy_from_slice(&g[i..i + ch]);
                                 if dx != 0 || dy != 0 {
                                     motion_row[x] = [dx as i16, dy as i16];
                                     moving_row[x] = 1;
                                 }
-                                Some(())
+                                true
                             } else {
-                                None
+                                if dx != 0 || dy != 0 {
+                                    moving_row[x] = 1;
+                                }
+                                false
                             }
                         }
                     };
-                    if fetched.is_none() {
+                    if !fetched {
                         let fp = &f_row[x * ch..(x + 1) * ch];
                         for (c, (o, &z)) in o.iter_mut().zip(fp).enumerate() {
                             *o = put(self.own.get(z.into(), c));
