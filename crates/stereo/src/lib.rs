@@ -11,6 +11,8 @@
 //!
 //! The temporal mode (§2.1, §3.5):
 //! - [`motion`]: exposure-aware motion estimation and compensation of one frame to a reference.
+//! - [`temporal`]: HDR frames from a sequence cycling through N exposures, in memory
+//!   ([`temporal_hdr`]) or streamed ([`TemporalStream`]).
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]
 
@@ -21,6 +23,7 @@ pub mod matching;
 pub mod merge;
 pub mod motion;
 pub mod regions;
+pub mod temporal;
 
 pub use classify::{classify, ClipRule, Exposure, RegionClass};
 pub use error::{Result, StereoError};
@@ -29,3 +32,4 @@ pub use matching::{match_regions, Cost, Match, Search};
 pub use merge::HatMerge;
 pub use motion::{align, Aligned, Aligner, MotionField, MotionParams, MotionReport};
 pub use regions::{Regions, Run};
+pub use temporal::{temporal_hdr, TemporalFrame, TemporalParams, TemporalReport, TemporalStream};
