@@ -10,7 +10,8 @@
 //! 3. R₃ ([`RegionClass::Matchable`]): a motion vector by [`match_regions`] (SAD) in a window
 //!    of ±`search` pixels. Most of a fixed camera's view is static, so the zero vector is tested
 //!    first and kept when its cost is within [`MotionParams::zero_threshold`]; only the other
-//!    regions are searched. A region whose best cost is still above
+//!    regions are searched, first in a near window ([`MotionParams::near`]) and in the full
+//!    window where that gives no clear answer. A region whose best cost is still above
 //!    [`MotionParams::reject_threshold`] (typically background that the moving object covers in
 //!    `g`) has no counterpart and keeps its own data, as R₁. Within a matched region, a pixel
 //!    whose fetched value disagrees with its own (the block straddles the object's edge) keeps
@@ -26,7 +27,7 @@
 use crate::classify::{classify, ClipRule, Exposure, RegionClass};
 use crate::error::{Result, StereoError};
 use crate::lut::CodeLut;
-use crate::matching::{match_regions, Cost, Search};
+use crate::matching::{match_regions, Cost, Match, Search};
 use crate::regions::Regions;
 use hdrkit_core::{CodeData, CodeImage, Image, Response};
 use rayon::prelude::*;
@@ -42,6 +43,11 @@ pub struct MotionParams {
     pub block: usize,
     /// Search radius: offsets −search..=search on both axes. Default 16.
     pub search: u32,
+    /// Radius of the first, near search (at most `search`; equal turns it off). A region whose
+    /// best offset there is a noise-level match, or a match below `reject_threshold` strictly
+    /// inside the near window, is decided without the full window: slow objects, the common
+    /// case, cost (2·near+1)² offsets instead of (2·search+1)². Default 6.
+    pub near: u32,
     /// Motion compensation on (default). `false` is the "no motion compensation" baseline of the
     /// seed's Fig. 3.20(a): zero motion everywhere, the region classes still applied.
     pub compensate: bool,
@@ -66,6 +72,7 @@ impl Default for MotionParams {
         MotionParams {
             block: 16,
             search: 16,
+            near: 6,
             compensate: true,
             zero_threshold: 4.0,
             reject_threshold: 20.0,
@@ -151,6 +158,8 @@ pub struct MotionReport {
     pub still: usize,
     /// R₃ regions searched.
     pub searched: usize,
+    /// Searched regions decided in the near window, without the full search.
+    pub near: usize,
     /// Searched regions with a nonzero vector (the moving mask).
     pub moved: usize,
     /// Searched regions without a match below the rejection threshold: own data.
@@ -207,11 +216,11 @@ pub struct Aligner {
     t_f: f64,
     t_g: f64,
     /// `f` to 8 bits at its own time (classification's current image).
-    f_cur: CodeLut,
+    f_cur: Table8,
     /// `f` re-exposed to `t_g`, 8 bits (classification's prediction).
-    f_pred: CodeLut,
+    f_pred: Table8,
     /// `g` as matched: re-exposed to `t_f` when it is the shorter one, else as it is; 8 bits.
-    g_match: CodeLut,
+    g_match: Table8,
     /// `f` re-exposed to `t_g` at full depth (own data).
     own: CodeLut,
 }
@@ -246,9 +255,9 @@ impl Aligner {
         params.validate()?;
         let own = CodeLut::reexpose(response, bits, channels, t_f, t_g)?;
         let g_match = if t_g < t_f {
-            CodeLut::reexpose(response, bits, channels, t_g, t_f)?.to_u8()
+            CodeLut::reexpose(response, bits, channels, t_g, t_f)?
         } else {
-            CodeLut::identity(bits, channels)?.to_u8()
+            CodeLut::identity(bits, channels)?
         };
         Ok(Aligner {
             regions,
@@ -257,9 +266,9 @@ impl Aligner {
             channels,
             t_f,
             t_g,
-            f_cur: CodeLut::identity(bits, channels)?.to_u8(),
-            f_pred: own.to_u8(),
-            g_match,
+            f_cur: Table8::new(&CodeLut::identity(bits, channels)?, channels),
+            f_pred: Table8::new(&own, channels),
+            g_match: Table8::new(&g_match, channels),
             own,
         })
     }
@@ -273,16 +282,19 @@ impl Aligner {
     pub fn align(&self, f: &CodeImage, g: &CodeImage) -> Result<Aligned> {
         self.check(f, "reference frame")?;
         self.check(g, "other frame")?;
-        let f_cur = self.f_cur.apply_u8(f)?;
-        let f_pred = self.f_pred.apply_u8(f)?;
-        let g_match = self.g_match.apply_u8(g)?;
-        self.align_views(&Views {
-            f,
-            g,
-            f_cur: &f_cur,
-            f_pred: &f_pred,
-            g_match: &g_match,
-        })
+        let f_cur = self.f_cur.apply(f)?;
+        let f_pred = self.f_pred.apply(f)?;
+        let g_match = self.g_match.apply(g)?;
+        self.align_views(
+            &Views {
+                f,
+                g,
+                f_cur: &f_cur,
+                f_pred: &f_pred,
+                g_match: &g_match,
+            },
+            true,
+        )
     }
 
     fn check(&self, img: &CodeImage, name: &str) -> Result<()> {
@@ -307,7 +319,8 @@ impl Aligner {
     }
 
     /// The alignment from prepared 8-bit images (the temporal mode caches them per frame).
-    pub(crate) fn align_views(&self, v: &Views<'_>) -> Result<Aligned> {
+    /// Without `field` the motion field is left empty (the temporal mode does not return it).
+    pub(crate) fn align_views(&self, v: &Views<'_>, field: bool) -> Result<Aligned> {
         let regions = &*self.regions;
         let exposure = if self.t_f > self.t_g {
             Exposure::Long
@@ -371,19 +384,7 @@ impl Aligner {
             report.searched = moving.iter().filter(|&&m| m).count();
             report.still = report.matchable - report.searched;
             if report.searched > 0 {
-                let r = self.params.search as i32;
-                let window = Search {
-                    dx: (-r, r),
-                    dy: (-r, r),
-                };
-                let found = match_regions(
-                    regions,
-                    f_match,
-                    v.g_match,
-                    &window,
-                    Cost::Sad,
-                    Some(&moving),
-                )?;
+                let found = self.search(regions, f_match, v.g_match, moving, &mut report)?;
                 for (s, m) in found.iter().enumerate() {
                     let Some(m) = m else { continue };
                     if m.cost > self.params.reject_threshold {
@@ -400,7 +401,7 @@ impl Aligner {
         } else {
             report.still = report.matchable;
         }
-        let (frame, motion, moving) = self.assemble(v, f_match, &sources)?;
+        let (frame, motion, moving) = self.assemble(v, f_match, &sources, field)?;
         report.moving_pixels = moving.iter().map(|&m| m as usize).sum();
         Ok(Aligned {
             frame,
@@ -410,17 +411,83 @@ impl Aligner {
         })
     }
 
+    /// The best offsets of the `selected` regions: first in the near window, then, for the
+    /// regions it leaves undecided, in the full window.
+    fn search(
+        &self,
+        regions: &Regions,
+        f_match: &Image<u8>,
+        g_match: &Image<u8>,
+        mut selected: Vec<bool>,
+        report: &mut MotionReport,
+    ) -> Result<Vec<Option<Match>>> {
+        let window = |r: i32| Search {
+            dx: (-r, r),
+            dy: (-r, r),
+        };
+        let (r, near) = (
+            self.params.search as i32,
+            self.params.near.min(self.params.search) as i32,
+        );
+        let mut found = vec![None; regions.count()];
+        if near < r {
+            let first = match_regions(
+                regions,
+                f_match,
+                g_match,
+                &window(near),
+                Cost::Sad,
+                Some(&selected),
+            )?;
+            for (s, m) in first.into_iter().enumerate() {
+                let Some(m) = m else { continue };
+                // A noise-level match, or a good one inside the window (a minimum on its border
+                // may continue outside).
+                let inside = m.dx.abs() < near && m.dy.abs() < near;
+                if m.cost <= self.params.zero_threshold
+                    || (inside && m.cost <= self.params.reject_threshold)
+                {
+                    report.near += 1;
+                    selected[s] = false;
+                    found[s] = Some(m);
+                }
+            }
+            if report.near == report.searched {
+                return Ok(found);
+            }
+        }
+        let rest = match_regions(
+            regions,
+            f_match,
+            g_match,
+            &window(r),
+            Cost::Sad,
+            Some(&selected),
+        )?;
+        for (s, m) in rest.into_iter().enumerate() {
+            if m.is_some() {
+                found[s] = m;
+            }
+        }
+        Ok(found)
+    }
+
     /// One fused pass over the rows: the aligned codes, the motion field and the moving mask.
     fn assemble(
         &self,
         v: &Views<'_>,
         f_match: &Image<u8>,
         sources: &[Source],
+        field: bool,
     ) -> Result<(CodeImage, MotionField, Vec<u8>)> {
         let (f, g) = (v.f, v.g);
         let regions = &*self.regions;
         let (w, h, ch) = (regions.width(), regions.height(), self.channels);
-        let mut motion = vec![[0i16; 2]; w * h];
+        let mut motion = if field {
+            vec![[0i16; 2]; w * h]
+        } else {
+            Vec::new()
+        };
         let mut moving = vec![0u8; w * h];
         let ctx = Assemble {
             labels: regions.labels(),
@@ -470,6 +537,95 @@ impl Aligner {
     pub fn t_g(&self) -> f64 {
         self.t_g
     }
+}
+
+/// An 8-bit matching table flattened from a [`CodeLut`], applied pixel by pixel with the
+/// channel loop inside (no per-value channel arithmetic).
+#[derive(Clone, Debug)]
+pub(crate) struct Table8 {
+    bits: u8,
+    channels: usize,
+    /// `[z * channels + c]`.
+    table: Vec<u8>,
+}
+
+impl Table8 {
+    /// `lut` reduced to 8 bits ([`CodeLut::to_u8`]) and flattened.
+    pub(crate) fn new(lut: &CodeLut, channels: usize) -> Table8 {
+        let small = lut.to_u8();
+        let levels = 1usize << lut.bits_in();
+        let table = (0..levels)
+            .flat_map(|z| (0..channels).map(move |c| (z, c)))
+            .map(|(z, c)| small.get(z as u16, c) as u8)
+            .collect();
+        Table8 {
+            bits: lut.bits_in(),
+            channels,
+            table,
+        }
+    }
+
+    /// The 8-bit matching image of `codes`.
+    pub(crate) fn apply(&self, codes: &CodeImage) -> Result<Image<u8>> {
+        if codes.bits() != self.bits || codes.channels() != self.channels {
+            return Err(StereoError::Mismatch(format!(
+                "table for {}-bit codes with {} channels applied to {}-bit codes with {} channels",
+                self.bits,
+                self.channels,
+                codes.bits(),
+                codes.channels()
+            )));
+        }
+        let mut out = vec![0u8; codes.data().len()];
+        match codes.data() {
+            CodeData::U8(v) => self.run(v, &mut out),
+            CodeData::U16(v) => self.run(v, &mut out),
+        }
+        Ok(Image::from_vec(
+            codes.width(),
+            codes.height(),
+            self.channels,
+            out,
+        )?)
+    }
+
+    fn run<T: Copy + Into<u16> + Sync>(&self, input: &[T], out: &mut [u8]) {
+        match self.channels {
+            1 => map_pixels::<T, 1>(&self.table, input, out),
+            3 => map_pixels::<T, 3>(&self.table, input, out),
+            4 => map_pixels::<T, 4>(&self.table, input, out),
+            ch => {
+                let chunk = ch * 8192;
+                out.par_chunks_mut(chunk)
+                    .zip(input.par_chunks(chunk))
+                    .for_each(|(o, i)| {
+                        for (op, ip) in o.chunks_exact_mut(ch).zip(i.chunks_exact(ch)) {
+                            for (c, (o, &z)) in op.iter_mut().zip(ip).enumerate() {
+                                *o = self.table[z.into() as usize * ch + c];
+                            }
+                        }
+                    })
+            }
+        }
+    }
+}
+
+/// Table lookup of interleaved values with `C` channels, in parallel chunks of whole pixels.
+fn map_pixels<T: Copy + Into<u16> + Sync, const C: usize>(
+    table: &[u8],
+    input: &[T],
+    out: &mut [u8],
+) {
+    let chunk = C * 8192;
+    out.par_chunks_mut(chunk)
+        .zip(input.par_chunks(chunk))
+        .for_each(|(o, i)| {
+            for (op, ip) in o.chunks_exact_mut(C).zip(i.chunks_exact(C)) {
+                for c in 0..C {
+                    op[c] = table[ip[c].into() as usize * C + c];
+                }
+            }
+        });
 }
 
 /// The 8-bit images an alignment reads, with the frames they came from.
@@ -533,8 +689,17 @@ impl Assemble<'_> {
     {
         let (w, h, ch) = (self.w, self.h, self.ch);
         let row_len = w * ch;
+        // Without a field (empty `motion`), one dummy entry per row stands in for it.
+        let field = !motion.is_empty();
+        let mut dummy = Vec::new();
+        let (motion, motion_chunk) = if field {
+            (motion, w)
+        } else {
+            dummy.resize(h, [0i16; 2]);
+            (&mut dummy[..], 1)
+        };
         out.par_chunks_mut(row_len)
-            .zip(motion.par_chunks_mut(w))
+            .zip(motion.par_chunks_mut(motion_chunk))
             .zip(moving.par_chunks_mut(w))
             .enumerate()
             .for_each(|(y, ((out_row, motion_row), moving_row))| {
@@ -559,7 +724,9 @@ impl Assemble<'_> {
                             if inside && self.agrees(k, i) {
                                 o.copy_from_slice(&g[i..i + ch]);
                                 if dx != 0 || dy != 0 {
-                                    motion_row[x] = [dx as i16, dy as i16];
+                                    if field {
+                                        motion_row[x] = [dx as i16, dy as i16];
+                                    }
                                     moving_row[x] = 1;
                                 }
                                 true
@@ -656,6 +823,52 @@ mod tests {
         assert_eq!(a.frame.code(0, 0), g.code(0, 0));
         let own = CodeLut::reexpose(&r, 8, 1, t_f, t_g).unwrap();
         assert_eq!(a.frame.code(20, 0), own.get(f.code(20, 0), 0));
+    }
+
+    #[test]
+    fn the_flat_tables_equal_the_shared_lookup() {
+        let r = Response::linear(12, 1).unwrap();
+        for ch in [1usize, 2, 3] {
+            let data: Vec<u16> = (0..64 * ch as u32)
+                .map(|i| (i * 977 % 4096) as u16)
+                .collect();
+            let img = CodeImage::new(8, 8, ch, 12, CodeData::U16(data)).unwrap();
+            let lut = CodeLut::reexpose(&r, 12, ch, 1.0, 3.0).unwrap();
+            let flat = Table8::new(&lut, ch).apply(&img).unwrap();
+            assert_eq!(flat, lut.to_u8().apply_u8(&img).unwrap(), "{ch} channels");
+        }
+        let rgb = CodeImage::from_u8(1, 1, 3, vec![1, 2, 3]).unwrap();
+        let lut = CodeLut::identity(12, 3).unwrap();
+        assert!(
+            Table8::new(&lut, 3).apply(&rgb).is_err(),
+            "depth is checked"
+        );
+    }
+
+    #[test]
+    fn a_fast_object_is_found_by_the_full_window() {
+        // A 16x16 block moved by (+11, +9): outside the near window, inside the full one.
+        let (w, h) = (80, 64);
+        let scene = |ox: usize, oy: usize| {
+            move |x: usize, y: usize| {
+                if (ox..ox + 16).contains(&x) && (oy..oy + 16).contains(&y) {
+                    0.5 * texture(x - ox + 5, y - oy + 9)
+                } else {
+                    texture(x, y)
+                }
+            }
+        };
+        let f = capture(w, h, 1.0, scene(16, 16));
+        let g = capture(w, h, 1.0, scene(27, 25));
+        let r = Response::linear(8, 1).unwrap();
+        for near in [2, 16] {
+            let p = MotionParams {
+                near,
+                ..MotionParams::default()
+            };
+            let a = align(&f, 1.0, &g, 1.0, &r, &p).unwrap();
+            assert_eq!(a.motion.at(20, 20), (11, 9), "near window {near}");
+        }
     }
 
     #[test]
