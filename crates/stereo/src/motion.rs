@@ -63,6 +63,14 @@ pub struct MotionParams {
     /// its own data. A block that straddles the moving object's edge thus takes the object from
     /// the other frame and keeps its own background. 255 turns the check off. Default 32.
     pub pixel_threshold: u8,
+    /// Noise adaptation, with `noise` the median zero-motion cost of the matchable regions (the
+    /// static background's, as long as less than half the view moves): the zero-motion
+    /// threshold is raised to `noise_factor · noise` when that is larger, the rejection
+    /// threshold by the same amount, and the pixel threshold to `3 · noise_factor · noise`.
+    /// Sensor noise in the short exposure, amplified by the exposure ratio when it is
+    /// re-exposed, then does not send the whole background to the search. 0 turns it off.
+    /// Default 2.
+    pub noise_factor: f32,
     /// When a matching value counts as clipped ([`classify`]).
     pub clip: ClipRule,
 }
@@ -77,6 +85,7 @@ impl Default for MotionParams {
             zero_threshold: 4.0,
             reject_threshold: 20.0,
             pixel_threshold: 32,
+            noise_factor: 2.0,
             clip: ClipRule::default(),
         }
     }
@@ -97,6 +106,7 @@ impl MotionParams {
         for (name, v) in [
             ("zero-motion threshold", self.zero_threshold),
             ("rejection threshold", self.reject_threshold),
+            ("noise factor", self.noise_factor),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(StereoError::Parameter(format!(
@@ -144,7 +154,7 @@ impl MotionField {
 }
 
 /// What happened to the regions of one alignment.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct MotionReport {
     /// Number of regions.
     pub regions: usize,
@@ -166,6 +176,12 @@ pub struct MotionReport {
     pub rejected: usize,
     /// Pixels in the moving mask.
     pub moving_pixels: usize,
+    /// Median zero-motion cost of the matchable regions (8-bit units per value): the noise
+    /// level. 0 without compensation.
+    pub noise: f32,
+    /// The zero-motion threshold used ([`MotionParams::noise_factor`]); the configured one when
+    /// the noise is low.
+    pub zero_threshold: f32,
 }
 
 /// One frame aligned to the reference.
@@ -330,6 +346,7 @@ impl Aligner {
         let classes = classify(regions, v.f_cur, v.f_pred, exposure, &self.params.clip)?;
         let mut report = MotionReport {
             regions: regions.count(),
+            zero_threshold: self.params.zero_threshold,
             ..MotionReport::default()
         };
         let mut sources: Vec<Source> = classes
@@ -360,6 +377,11 @@ impl Aligner {
         } else {
             v.f_cur
         };
+        let mut limits = Limits {
+            zero: self.params.zero_threshold,
+            reject: self.params.reject_threshold,
+            pixel: self.params.pixel_threshold,
+        };
         if self.params.compensate && report.matchable > 0 {
             let matchable: Vec<bool> = classes
                 .iter()
@@ -377,17 +399,35 @@ impl Aligner {
                 Cost::Sad,
                 Some(&matchable),
             )?;
+            // The static background's cost at zero motion is the noise level: the median over
+            // the matchable regions (most of a fixed camera's view does not move).
+            let mut costs: Vec<f32> = at_zero.iter().flatten().map(|m| m.cost).collect();
+            if !costs.is_empty() {
+                let mid = costs.len() / 2;
+                costs.select_nth_unstable_by(mid, f32::total_cmp);
+                report.noise = costs[mid];
+            }
+            let p = &self.params;
+            let level = p.noise_factor * report.noise;
+            let zero = p.zero_threshold.max(level);
+            limits = Limits {
+                zero,
+                reject: p.reject_threshold + (zero - p.zero_threshold),
+                pixel: (p.pixel_threshold as f32).max(3.0 * level).min(255.0) as u8,
+            };
+            report.zero_threshold = limits.zero;
             let moving: Vec<bool> = at_zero
                 .iter()
-                .map(|m| m.is_some_and(|m| m.cost > self.params.zero_threshold))
+                .map(|m| m.is_some_and(|m| m.cost > limits.zero))
                 .collect();
             report.searched = moving.iter().filter(|&&m| m).count();
             report.still = report.matchable - report.searched;
             if report.searched > 0 {
-                let found = self.search(regions, f_match, v.g_match, moving, &mut report)?;
+                let found =
+                    self.search(regions, f_match, v.g_match, moving, &limits, &mut report)?;
                 for (s, m) in found.iter().enumerate() {
                     let Some(m) = m else { continue };
-                    if m.cost > self.params.reject_threshold {
+                    if m.cost > limits.reject {
                         report.rejected += 1;
                         sources[s] = Source::Own;
                     } else {
@@ -401,7 +441,7 @@ impl Aligner {
         } else {
             report.still = report.matchable;
         }
-        let (frame, motion, moving) = self.assemble(v, f_match, &sources, field)?;
+        let (frame, motion, moving) = self.assemble(v, f_match, &sources, limits.pixel, field)?;
         report.moving_pixels = moving.iter().map(|&m| m as usize).sum();
         Ok(Aligned {
             frame,
@@ -419,6 +459,7 @@ impl Aligner {
         f_match: &Image<u8>,
         g_match: &Image<u8>,
         mut selected: Vec<bool>,
+        limits: &Limits,
         report: &mut MotionReport,
     ) -> Result<Vec<Option<Match>>> {
         let window = |r: i32| Search {
@@ -444,9 +485,7 @@ impl Aligner {
                 // A noise-level match, or a good one inside the window (a minimum on its border
                 // may continue outside).
                 let inside = m.dx.abs() < near && m.dy.abs() < near;
-                if m.cost <= self.params.zero_threshold
-                    || (inside && m.cost <= self.params.reject_threshold)
-                {
+                if m.cost <= limits.zero || (inside && m.cost <= limits.reject) {
                     report.near += 1;
                     selected[s] = false;
                     found[s] = Some(m);
@@ -478,6 +517,7 @@ impl Aligner {
         v: &Views<'_>,
         f_match: &Image<u8>,
         sources: &[Source],
+        pixel_threshold: u8,
         field: bool,
     ) -> Result<(CodeImage, MotionField, Vec<u8>)> {
         let (f, g) = (v.f, v.g);
@@ -495,7 +535,7 @@ impl Aligner {
             own: &self.own,
             f_match: f_match.data(),
             g_match: v.g_match.data(),
-            pixel_threshold: self.params.pixel_threshold,
+            pixel_threshold,
             w,
             h,
             ch,
@@ -638,6 +678,14 @@ pub(crate) struct Views<'a> {
     pub f_pred: &'a Image<u8>,
     /// `g` re-exposed to `t_f` when shorter, as it is otherwise; 8 bits.
     pub g_match: &'a Image<u8>,
+}
+
+/// The thresholds of one alignment, scaled to the measured noise.
+#[derive(Clone, Copy, Debug)]
+struct Limits {
+    zero: f32,
+    reject: f32,
+    pixel: u8,
 }
 
 /// Where a region's aligned data comes from.

@@ -19,11 +19,27 @@ fn hash(x: usize, y: usize, c: usize) -> f64 {
 
 /// Linear 8-bit RGB camera (f⁻¹(z) = z/128, as `Response::linear`): z = round(E · t · 128).
 fn capture(w: usize, h: usize, t: f64, e: &impl Fn(usize, usize, usize) -> f64) -> CodeImage {
+    capture_noisy(w, h, t, e, 0.0, 0)
+}
+
+/// [`capture`] with additive noise of about `sigma` codes (a sum of four hashes), different in
+/// every frame `seed`.
+fn capture_noisy(
+    w: usize,
+    h: usize,
+    t: f64,
+    e: &impl Fn(usize, usize, usize) -> f64,
+    sigma: f64,
+    seed: usize,
+) -> CodeImage {
     let mut data = Vec::with_capacity(w * h * 3);
     for y in 0..h {
         for x in 0..w {
             for c in 0..3 {
-                data.push((e(x, y, c) * t * 128.0).round().clamp(0.0, 255.0) as u8);
+                let n: f64 = (0..4).map(|k| hash(x + 7919 * seed, y, c + 3 * k)).sum();
+                // Four uniforms: mean 2, standard deviation 1/√3.
+                let noise = sigma * (n - 2.0) * 3f64.sqrt();
+                data.push((e(x, y, c) * t * 128.0 + noise).round().clamp(0.0, 255.0) as u8);
             }
         }
     }
@@ -169,8 +185,21 @@ fn rel_error(r: &Radiance, truth: impl Fn(usize, usize, usize) -> f64, mask: &[b
     sum / n.max(1) as f64
 }
 
-#[test]
-fn motion_compensation_beats_the_baseline_and_keeps_static_and_clipped_regions() {
+/// Errors of the moving-object scene with and without compensation.
+#[derive(Debug)]
+struct Errors {
+    /// Mean relative error in the moving region, compensated and not.
+    moving: (f64, f64),
+    /// Largest per-frame mean relative error in the static region, compensated and not.
+    still: (f64, f64),
+    /// Largest per-frame mean relative error in the region clipped in the long exposure, for
+    /// long and short reference frames.
+    bright: (f64, f64),
+    /// Fraction of the matchable regions searched (not kept by the zero-vector test).
+    searched: f64,
+}
+
+fn scene_errors(sigma: f64) -> Errors {
     let scene = Scene {
         w: 176,
         h: 128,
@@ -183,7 +212,10 @@ fn motion_compensation_beats_the_baseline_and_keeps_static_and_clipped_regions()
     let frames = 8;
     let times: Vec<f64> = (0..frames).map(|k| cycle[k % 2]).collect();
     let seq: Vec<CodeImage> = (0..frames)
-        .map(|k| capture(w, h, times[k], &|x, y, c| scene.radiance(k, x, y, c)))
+        .map(|k| {
+            let e = |x, y, c| scene.radiance(k, x, y, c);
+            capture_noisy(w, h, times[k], &e, sigma, k)
+        })
         .collect();
     let compensated =
         temporal_hdr(&seq, &times, 2, &response(), &TemporalParams::default()).unwrap();
@@ -196,8 +228,12 @@ fn motion_compensation_beats_the_baseline_and_keeps_static_and_clipped_regions()
     };
     let plain = temporal_hdr(&seq, &times, 2, &response(), &baseline).unwrap();
 
-    let (mut moving_c, mut moving_p, mut still, mut bright_long, mut bright_short) =
-        (0.0, 0.0, 0.0, 0.0, 0.0);
+    let mut err = Errors {
+        moving: (0.0, 0.0),
+        still: (0.0, 0.0),
+        bright: (0.0, 0.0),
+        searched: 0.0,
+    };
     for f in 0..frames {
         let start = f.min(frames - 2);
         let window = start..start + 2;
@@ -218,37 +254,52 @@ fn motion_compensation_beats_the_baseline_and_keeps_static_and_clipped_regions()
             .map(|i| Scene::in_bright(i % w, i / w) && static_px[i])
             .collect();
         let truth = |x, y, c| scene.radiance(f, x, y, c);
-        moving_c += rel_error(&compensated[f].radiance, truth, &moving);
-        moving_p += rel_error(&plain[f].radiance, truth, &moving);
-        let s = rel_error(&compensated[f].radiance, truth, &static_px);
-        assert!(s < 0.02, "frame {f}: static error {s}");
-        assert_eq!(
-            s,
+        err.moving.0 += rel_error(&compensated[f].radiance, truth, &moving) / frames as f64;
+        err.moving.1 += rel_error(&plain[f].radiance, truth, &moving) / frames as f64;
+        let s = (
+            rel_error(&compensated[f].radiance, truth, &static_px),
             rel_error(&plain[f].radiance, truth, &static_px),
-            "frame {f}: static pixels do not depend on the compensation"
         );
-        still = f64::max(still, s);
+        err.still = (err.still.0.max(s.0), err.still.1.max(s.1));
         let b = rel_error(&compensated[f].radiance, truth, &bright);
         if times[f] > 0.01 {
-            bright_long = f64::max(bright_long, b);
+            err.bright.0 = err.bright.0.max(b);
         } else {
-            bright_short = f64::max(bright_short, b);
+            err.bright.1 = err.bright.1.max(b);
         }
+        let m = &compensated[f].report.motion[0];
+        err.searched += m.searched as f64 / m.matchable as f64 / frames as f64;
         assert!(compensated[f].report.moving_pixels > 0, "frame {f}");
         assert_eq!(plain[f].report.moving_pixels, 0);
     }
-    moving_c /= frames as f64;
-    moving_p /= frames as f64;
-    println!(
-        "moving region mean relative error: compensated {moving_c:.4}, no compensation \
-         {moving_p:.4}; static max {still:.4}; clipped-in-long region max {bright_long:.4} \
-         (long references), {bright_short:.4} (short references)"
-    );
+    println!("noise {sigma} codes: {err:?}");
+    err
+}
+
+#[test]
+fn motion_compensation_beats_the_baseline_and_keeps_static_and_clipped_regions() {
+    let e = scene_errors(0.0);
     assert!(
-        moving_c < 0.5 * moving_p,
-        "compensation {moving_c} vs baseline {moving_p}"
+        e.moving.0 < 0.5 * e.moving.1,
+        "moving region: compensation {} vs baseline {}",
+        e.moving.0,
+        e.moving.1
     );
-    assert!(bright_long < 0.01 && bright_short < 0.01);
+    // Static blocks are the other frame as it is: the same merge with or without compensation.
+    assert_eq!(e.still.0, e.still.1);
+    assert!(e.still.0 < 0.01, "{e:?}");
+    // Clipped in the long exposure: from the short frame (R2 when the reference is long, R1
+    // own data when it is short).
+    assert!(e.bright.0 < 0.01 && e.bright.1 < 0.01, "{e:?}");
+}
+
+#[test]
+fn with_sensor_noise_the_zero_vector_test_still_keeps_the_background() {
+    let e = scene_errors(1.5);
+    assert!(e.moving.0 < 0.5 * e.moving.1, "{e:?}");
+    assert!(e.still.0 < 0.03 && e.still.0 < 1.5 * e.still.1, "{e:?}");
+    assert!(e.bright.0 < 0.02 && e.bright.1 < 0.02, "{e:?}");
+    assert!(e.searched < 0.25, "static background searched: {e:?}");
 }
 
 #[test]
