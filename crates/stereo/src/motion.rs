@@ -714,16 +714,6 @@ struct Assemble<'a> {
 }
 
 impl Assemble<'_> {
-    /// Whether the reference's matching values at value index `k` and the other frame's at
-    /// `i` agree within the pixel threshold in every channel.
-    #[inline]
-    fn agrees(&self, k: usize, i: usize) -> bool {
-        let t = self.pixel_threshold;
-        let a = &self.f_match[k..k + self.ch];
-        let b = &self.g_match[i..i + self.ch];
-        a.iter().zip(b).all(|(&p, &q)| p.abs_diff(q) <= t)
-    }
-
     fn run<T>(
         &self,
         f: &[T],
@@ -735,7 +725,29 @@ impl Assemble<'_> {
     ) where
         T: Copy + Into<u16> + Send + Sync,
     {
-        let (w, h, ch) = (self.w, self.h, self.ch);
+        // Constant channel counts let the per-pixel loops unroll.
+        match self.ch {
+            1 => self.rows::<T, 1>(f, g, out, motion, moving, &put),
+            3 => self.rows::<T, 3>(f, g, out, motion, moving, &put),
+            4 => self.rows::<T, 4>(f, g, out, motion, moving, &put),
+            _ => self.rows::<T, 0>(f, g, out, motion, moving, &put),
+        }
+    }
+
+    /// The rows in parallel, each as runs of one region; `C` is the channel count (0: any).
+    fn rows<T, const C: usize>(
+        &self,
+        f: &[T],
+        g: &[T],
+        out: &mut [T],
+        motion: &mut [[i16; 2]],
+        moving: &mut [u8],
+        put: &(impl Fn(u16) -> T + Sync),
+    ) where
+        T: Copy + Into<u16> + Send + Sync,
+    {
+        let (w, h) = (self.w, self.h);
+        let ch = if C > 0 { C } else { self.ch };
         let row_len = w * ch;
         // Without a field (empty `motion`), one dummy entry per row stands in for it.
         let field = !motion.is_empty();
@@ -752,48 +764,124 @@ impl Assemble<'_> {
             .enumerate()
             .for_each(|(y, ((out_row, motion_row), moving_row))| {
                 let labels = &self.labels[y * w..(y + 1) * w];
-                let f_row = &f[y * row_len..(y + 1) * row_len];
-                for (x, &s) in labels.iter().enumerate() {
-                    let o = &mut out_row[x * ch..(x + 1) * ch];
-                    let fetched = match self.sources[s as usize] {
-                        Source::Own => false,
-                        Source::Copy => {
-                            let i = (y * w + x) * ch;
-                            o.copy_from_slice(&g[i..i + ch]);
-                            true
+                let row = y * row_len..(y + 1) * row_len;
+                let (f_row, g_row) = (&f[row.clone()], &g[row.clone()]);
+                let fm_row = &self.f_match[row];
+                let mut x0 = 0;
+                while x0 < w {
+                    let s = labels[x0];
+                    let x1 = labels[x0..]
+                        .iter()
+                        .position(|&l| l != s)
+                        .map_or(w, |n| x0 + n);
+                    let run = x0 * ch..x1 * ch;
+                    match self.sources[s as usize] {
+                        Source::Own => {
+                            self.own_run::<T, C>(&f_row[run.clone()], &mut out_row[run], put)
                         }
+                        Source::Copy => out_row[run.clone()].copy_from_slice(&g_row[run]),
                         Source::Other { dx, dy } => {
-                            let xs = x as i64 + dx as i64;
+                            let moved = dx != 0 || dy != 0;
+                            if moved {
+                                moving_row[x0..x1].fill(1);
+                            }
+                            // Columns whose source (x + dx, y + dy) is inside the other frame.
                             let ys = y as i64 + dy as i64;
-                            let inside =
-                                xs >= 0 && ys >= 0 && (xs as usize) < w && (ys as usize) < h;
-                            let i = (ys.max(0) as usize * w + xs.max(0) as usize) * ch;
-                            let k = (y * w + x) * ch;
-                            if inside && self.agrees(k, i) {
-                                o.copy_from_slice(&g[i..i + ch]);
-                                if dx != 0 || dy != 0 {
-                                    if field {
-                                        motion_row[x] = [dx as i16, dy as i16];
-                                    }
-                                    moving_row[x] = 1;
-                                }
-                                true
+                            let (xa, xb) = if (0..h as i64).contains(&ys) {
+                                (
+                                    (x0 as i64).max(-(dx as i64)).min(x1 as i64) as usize,
+                                    (x1 as i64).min(w as i64 - dx as i64).max(x0 as i64) as usize,
+                                )
                             } else {
-                                if dx != 0 || dy != 0 {
-                                    moving_row[x] = 1;
+                                (x1, x1)
+                            };
+                            let xb = xb.max(xa);
+                            for (a, b) in [(x0, xa), (xb, x1)] {
+                                if a < b {
+                                    let part = a * ch..b * ch;
+                                    self.own_run::<T, C>(
+                                        &f_row[part.clone()],
+                                        &mut out_row[part],
+                                        put,
+                                    );
                                 }
-                                false
+                            }
+                            if xa < xb {
+                                let src_row = ys as usize * row_len;
+                                let sa = src_row + (xa as i64 + dx as i64) as usize * ch;
+                                let sb = sa + (xb - xa) * ch;
+                                let motion = (field && moved)
+                                    .then(|| (&mut motion_row[xa..xb], [dx as i16, dy as i16]));
+                                self.fetch_run::<T, C>(
+                                    &f_row[xa * ch..xb * ch],
+                                    &fm_row[xa * ch..xb * ch],
+                                    &g[sa..sb],
+                                    &self.g_match[sa..sb],
+                                    &mut out_row[xa * ch..xb * ch],
+                                    motion,
+                                    put,
+                                );
                             }
                         }
-                    };
-                    if !fetched {
-                        let fp = &f_row[x * ch..(x + 1) * ch];
-                        for (c, (o, &z)) in o.iter_mut().zip(fp).enumerate() {
-                            *o = put(self.own.get(z.into(), c));
-                        }
                     }
+                    x0 = x1;
                 }
             });
+    }
+
+    /// The reference re-exposed to the other frame's time, over a run of whole pixels.
+    #[inline]
+    fn own_run<T, const C: usize>(&self, f: &[T], out: &mut [T], put: &impl Fn(u16) -> T)
+    where
+        T: Copy + Into<u16>,
+    {
+        let ch = if C > 0 { C } else { self.ch };
+        for (o, z) in out.chunks_exact_mut(ch).zip(f.chunks_exact(ch)) {
+            for c in 0..ch {
+                o[c] = put(self.own.get(z[c].into(), c));
+            }
+        }
+    }
+
+    /// The other frame's pixels where their matching values agree with the reference's, own
+    /// data elsewhere, over a run; `vector` goes to `motion` for the pixels fetched.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn fetch_run<T, const C: usize>(
+        &self,
+        f: &[T],
+        f_match: &[u8],
+        g: &[T],
+        g_match: &[u8],
+        out: &mut [T],
+        mut motion: Option<(&mut [[i16; 2]], [i16; 2])>,
+        put: &impl Fn(u16) -> T,
+    ) where
+        T: Copy + Into<u16>,
+    {
+        let ch = if C > 0 { C } else { self.ch };
+        let t = self.pixel_threshold;
+        let pixels = out
+            .chunks_exact_mut(ch)
+            .zip(f.chunks_exact(ch))
+            .zip(g.chunks_exact(ch))
+            .zip(f_match.chunks_exact(ch).zip(g_match.chunks_exact(ch)));
+        for (x, (((o, z), q), (a, b))) in pixels.enumerate() {
+            let mut ok = true;
+            for c in 0..ch {
+                ok &= a[c].abs_diff(b[c]) <= t;
+            }
+            if ok {
+                o[..ch].copy_from_slice(&q[..ch]);
+                if let Some((m, v)) = motion.as_mut() {
+                    m[x] = *v;
+                }
+            } else {
+                for c in 0..ch {
+                    o[c] = put(self.own.get(z[c].into(), c));
+                }
+            }
+        }
     }
 }
 
@@ -917,6 +1005,47 @@ mod tests {
             let a = align(&f, 1.0, &g, 1.0, &r, &p).unwrap();
             assert_eq!(a.motion.at(20, 20), (11, 9), "near window {near}");
         }
+    }
+
+    #[test]
+    fn sources_outside_the_other_frame_keep_the_reference() {
+        // Two channels (the generic path); everything moves 6 px left, so the first 6 columns
+        // of the reference have no source. Noise adaptation off: the whole view moves.
+        let (w, h, ch) = (48, 16, 2);
+        let code = |x: usize, y: usize, c: usize| (texture(x + 3 * c, y) * 400.0) as u8;
+        let mk = |shift: usize| {
+            let data = (0..w * h * ch)
+                .map(|i| code((i / ch) % w + shift, i / ch / w, i % ch))
+                .collect();
+            CodeImage::from_u8(w, h, ch, data).unwrap()
+        };
+        let (f, g) = (mk(0), mk(6));
+        let r = Response::linear(8, 1).unwrap();
+        let p = MotionParams {
+            noise_factor: 0.0,
+            ..MotionParams::default()
+        };
+        let a = align(&f, 1.0, &g, 1.0, &r, &p).unwrap();
+        let own = CodeLut::reexpose(&r, 8, ch, 1.0, 1.0).unwrap();
+        for y in [0, 9, 15] {
+            for x in [0, 5, 6, 20, 47] {
+                let (dx, dy) = a.motion.at(x, y);
+                for c in 0..ch {
+                    let got = a.frame.code(y * w + x, c);
+                    if x < 6 {
+                        assert_eq!((dx, dy), (0, 0));
+                        assert_eq!(got, own.get(f.code(y * w + x, c), c), "({x}, {y})");
+                    } else if x < 32 {
+                        assert_eq!((dx, dy), (-6, 0), "({x}, {y})");
+                        assert_eq!(got, g.code(y * w + x - 6, c), "({x}, {y})");
+                    }
+                }
+            }
+        }
+        assert_eq!(
+            a.moving[0], 1,
+            "the region moved, even where nothing was fetched"
+        );
     }
 
     #[test]
