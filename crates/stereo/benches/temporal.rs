@@ -1,7 +1,8 @@
 //! Temporal stereo HDR mode throughput for one camera at 1024x768 RGB 8-bit, N = 2 (4:1 cycle),
 //! default parameters: a textured static background, a bright region that clips in the long
 //! exposure, and a 160x120 textured object (2.4 % of the frame) moving (5, 3) px per frame (within
-//! the near search), or (12, 8) px per frame (`fast`: the full ±16 search for its blocks).
+//! the near search), or (12, 8) px per frame (`fast`: the full ±16 search for its blocks); about
+//! 1.5 codes of sensor noise in every frame.
 //! Criterion reports elements per second = HDR frames per second. Run at the thread count to
 //! report (RAYON_NUM_THREADS=2 for the 2-core figure).
 
@@ -25,7 +26,8 @@ fn hash(x: usize, y: usize, c: usize) -> f64 {
     v as f64 / (1u32 << 24) as f64
 }
 
-/// Frame k at time t through a linear 8-bit camera: z = round(E · t · 128).
+/// Frame k at time t through a linear 8-bit camera with about 1.5 codes of noise:
+/// z = round(E · t · 128 + n).
 fn frame(k: usize, t: f64, v: (usize, usize)) -> CodeImage {
     let (ox, oy) = (200 + v.0 * k, 300 + v.1 * k);
     let mut data = Vec::with_capacity(W * H * 3);
@@ -39,7 +41,9 @@ fn frame(k: usize, t: f64, v: (usize, usize)) -> CodeImage {
                 } else {
                     10.0 + 40.0 * hash(x / 2, y / 2, c)
                 };
-                data.push((e * t * 128.0).round().clamp(0.0, 255.0) as u8);
+                let n: f64 = (0..4).map(|j| hash(x + 7919 * k, y, c + 3 * j)).sum();
+                let noise = 1.5 * (n - 2.0) * 3f64.sqrt();
+                data.push((e * t * 128.0 + noise).round().clamp(0.0, 255.0) as u8);
             }
         }
     }

@@ -1,7 +1,7 @@
 //! The temporal stereo HDR mode on synthetic sequences with a known radiance: frame count and
 //! order, motion compensation against the no-compensation baseline, clipped regions, bad input.
 
-use hdrkit_core::{CodeImage, Radiance, Response};
+use hdrkit_core::{CodeData, CodeImage, Radiance, Response};
 use hdrkit_stereo::{
     temporal_hdr, MotionParams, StereoError, TemporalFrame, TemporalParams, TemporalStream,
 };
@@ -128,6 +128,38 @@ fn frame_count_and_order_are_kept_for_two_and_three_exposures() {
             assert_eq!(streamed, out, "cycle {cycle:?}, {frames} frames");
         }
     }
+}
+
+#[test]
+fn twelve_bit_codes_in_sixteen_bit_storage_take_the_same_path() {
+    // The marker sequence through a linear 12-bit camera: z = round(E · t · 2048).
+    let cycle = [0.02, 0.005];
+    let (seq8, times) = marker_sequence(5, &cycle);
+    let (w, h) = (seq8[0].width(), seq8[0].height());
+    let seq: Vec<CodeImage> = (0..5)
+        .map(|k| {
+            let t = times[k];
+            let data = (0..w * h * 3)
+                .map(|i| {
+                    let (x, y, c) = ((i / 3) % w, i / 3 / w, i % 3);
+                    let e = if (16..32).contains(&y) && x / 16 == k {
+                        60.0 + 30.0 * hash(x - 16 * k + 101, y, c)
+                    } else {
+                        10.0 + 40.0 * hash(x, y, c)
+                    };
+                    (e * t * 2048.0).round().min(4095.0) as u16
+                })
+                .collect();
+            CodeImage::new(w, h, 3, 12, CodeData::U16(data)).unwrap()
+        })
+        .collect();
+    let r = Response::linear(12, 1).unwrap();
+    let out = temporal_hdr(&seq, &times, 2, &r, &TemporalParams::default()).unwrap();
+    check_order(&out, 5);
+    // 12-bit codes of an unclipped static background: the merge is within 1 % of the truth.
+    let e = out[0].radiance.pixel(5, 40)[0] as f64;
+    let truth = 10.0 + 40.0 * hash(5, 40, 0);
+    assert!((e - truth).abs() < 0.01 * truth, "{e} vs {truth}");
 }
 
 /// The moving-object scene: truth radiance of frame k.
