@@ -587,6 +587,8 @@ pub(crate) struct Table8 {
     channels: usize,
     /// `[z * channels + c]`.
     table: Vec<u8>,
+    /// Every code maps to itself (8-bit codes at their own time): applying is a copy.
+    identity: bool,
 }
 
 impl Table8 {
@@ -594,14 +596,20 @@ impl Table8 {
     pub(crate) fn new(lut: &CodeLut, channels: usize) -> Table8 {
         let small = lut.to_u8();
         let levels = 1usize << lut.bits_in();
-        let table = (0..levels)
+        let table: Vec<u8> = (0..levels)
             .flat_map(|z| (0..channels).map(move |c| (z, c)))
             .map(|(z, c)| small.get(z as u16, c) as u8)
             .collect();
+        let identity = levels <= 256
+            && table
+                .iter()
+                .enumerate()
+                .all(|(i, &v)| v as usize == i / channels.max(1));
         Table8 {
             bits: lut.bits_in(),
             channels,
             table,
+            identity,
         }
     }
 
@@ -615,6 +623,14 @@ impl Table8 {
                 codes.bits(),
                 codes.channels()
             )));
+        }
+        if let (true, CodeData::U8(v)) = (self.identity, codes.data()) {
+            return Ok(Image::from_vec(
+                codes.width(),
+                codes.height(),
+                self.channels,
+                v.clone(),
+            )?);
         }
         let mut out = vec![0u8; codes.data().len()];
         match codes.data() {
@@ -974,6 +990,9 @@ mod tests {
             assert_eq!(flat, lut.to_u8().apply_u8(&img).unwrap(), "{ch} channels");
         }
         let rgb = CodeImage::from_u8(1, 1, 3, vec![1, 2, 3]).unwrap();
+        let id8 = Table8::new(&CodeLut::identity(8, 3).unwrap(), 3);
+        assert!(id8.identity);
+        assert_eq!(id8.apply(&rgb).unwrap().data(), &[1, 2, 3]);
         let lut = CodeLut::identity(12, 3).unwrap();
         assert!(
             Table8::new(&lut, 3).apply(&rgb).is_err(),

@@ -444,14 +444,20 @@ impl Engine {
             .map(|a| a.as_ref().map_or(fc, |a| &a.frame))
             .collect();
         let radiance = s.merges[start % n].merge(&frames)?;
-        let mut moving = vec![0u8; s.width * s.height];
+        // The moving mask: the first aligned frame's, or'ed with the others'.
+        let mut moving: Vec<u8> = Vec::new();
         let mut motion = Vec::with_capacity(n - 1);
-        for a in aligned.iter().flatten() {
-            for (m, &a) in moving.iter_mut().zip(&a.moving) {
-                *m |= a;
-            }
+        for a in aligned.into_iter().flatten() {
             motion.push(a.report);
+            if moving.is_empty() {
+                moving = a.moving;
+            } else {
+                for (m, &a) in moving.iter_mut().zip(&a.moving) {
+                    *m |= a;
+                }
+            }
         }
+        moving.resize(s.width * s.height, 0);
         let moving_pixels = moving.iter().map(|&m| m as usize).sum();
         Ok(TemporalFrame {
             index: f,
