@@ -95,9 +95,9 @@ pub fn temporal_hdr(
     let mut out = Vec::with_capacity(len);
     for f in 0..len {
         let start = f.min(len - n);
-        // Views of frames before the window are no longer needed.
-        for s in slots.iter_mut().take(start) {
-            s.clear();
+        // The window moves by at most one frame: the views of the frame it left are not needed.
+        if start > 0 {
+            slots[start - 1].clear();
         }
         let window: Vec<(&CodeImage, &Slot)> = (start..start + n)
             .map(|k| (&frames[k], &slots[k]))
