@@ -14,6 +14,11 @@
 //! - [`propagate`]: iterative disparity propagation into clipped regions (Eq. 3.7).
 //! - [`fetch`]: the other view aligned to the current one, with disparity and class maps.
 //! - [`spatial_hdr`]: the whole spatial mode, both views of a short/long stereo pair to HDR.
+//!
+//! The temporal mode (§2.1, §3.5):
+//! - [`motion`]: exposure-aware motion estimation and compensation of one frame to a reference.
+//! - [`temporal`]: HDR frames from a sequence cycling through N exposures, in memory
+//!   ([`temporal_hdr`]) or streamed ([`TemporalStream`]).
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]
 
@@ -24,10 +29,12 @@ pub mod idp;
 pub mod lut;
 pub mod matching;
 pub mod merge;
+pub mod motion;
 pub mod regions;
 pub mod segment;
 pub mod spatial;
 pub mod study;
+pub mod temporal;
 
 pub use classify::{classify, ClipRule, Exposure, RegionClass};
 pub use error::{Result, StereoError};
@@ -36,9 +43,11 @@ pub use idp::{propagate, Propagation};
 pub use lut::CodeLut;
 pub use matching::{match_regions, match_regions_coarse_to_fine, Cost, Match, Search};
 pub use merge::HatMerge;
+pub use motion::{align, Aligned, Aligner, MotionField, MotionParams, MotionReport};
 pub use regions::{Regions, Run};
 pub use segment::{oversegment, SegmentParams};
 pub use spatial::{
     spatial_hdr, Segmentation, SpatialHdr, SpatialParams, SpatialReport, View, ViewReport,
 };
 pub use study::{pair_study, PairStudy, Series};
+pub use temporal::{temporal_hdr, TemporalFrame, TemporalParams, TemporalReport, TemporalStream};
