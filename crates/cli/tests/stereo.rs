@@ -238,3 +238,69 @@ fn bad_stereo_input_is_refused_and_nothing_is_written() {
     let o = hdrkit(&["capture", "--out", s(&tmp.path().join("x"))], tmp.path());
     assert_fails(&o, &["--virtual"], Some(&tmp.path().join("x")));
 }
+
+#[test]
+fn temporal_mode_keeps_frame_count_and_refuses_a_broken_cycle() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (rig, _) = capture(
+        tmp.path(),
+        "rig",
+        &[
+            "--mode",
+            "temporal",
+            "--times",
+            "1/150,1/37",
+            "--frames",
+            "5",
+        ],
+    );
+    let out = tmp.path().join("hdr");
+    let args = |out: &Path, extra: &[&'static str]| -> Vec<String> {
+        let mut v: Vec<String> = ["stereo", "temporal", "--left"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        v.push(s(&rig.join("left")).into());
+        v.push("--right".into());
+        v.push(s(&rig.join("right")).into());
+        v.push("--out".into());
+        v.push(s(out).into());
+        v.extend(extra.iter().map(|s| s.to_string()));
+        v
+    };
+    let run = |v: Vec<String>| {
+        hdrkit(
+            &v.iter().map(String::as_str).collect::<Vec<_>>(),
+            tmp.path(),
+        )
+    };
+    let mut v = args(&out, &["--raw"]);
+    v.insert(0, "--json".into());
+    let j = ok_json(&run(v));
+    assert_eq!(j["frames"], 5, "5 frames in, 5 HDR frames out per camera");
+    assert_eq!(j["cycle"], serde_json::json!([2, 2]));
+    let info = ok_json(&hdrkit(
+        &["--json", "video", "info", s(&out.join("left.hkrv"))],
+        tmp.path(),
+    ));
+    assert_eq!(info["frames"], 5);
+    // Frame 3 taken at the wrong time for a 2-exposure cycle.
+    let list = rig.join("right/exposures.txt");
+    let text = std::fs::read_to_string(&list).unwrap();
+    let broken: Vec<String> = text
+        .lines()
+        .map(|l| {
+            if l.starts_with("frame_00003") {
+                "frame_00003.png 0.0066666".into()
+            } else {
+                l.into()
+            }
+        })
+        .collect();
+    std::fs::write(&list, broken.join("\n")).unwrap();
+    let bad = tmp.path().join("bad");
+    let o = run(args(&bad, &["--cycle", "2"]));
+    assert_fails(&o, &["frame 3"], Some(&bad));
+    let o = run(args(&bad, &[]));
+    assert_fails(&o, &["--cycle"], Some(&bad));
+}

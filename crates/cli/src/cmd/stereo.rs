@@ -41,9 +41,33 @@ pub struct Args {
 pub enum StereoCommand {
     /// One camera short, the other long: HDR views by disparity estimation (§3.4).
     Spatial(SpatialArgs),
+    /// Each camera cycles through N exposures: one HDR frame per input frame by motion
+    /// compensation (§2.1, §3.5).
+    Temporal(TemporalArgs),
     /// Which (short, long) exposure pair is best, in both modes: a score for every pair of a
     /// still exposure series, drawn as heat maps (§4.2.2–4.2.3, Fig. 4.6).
     Pairs(PairsArgs),
+}
+
+/// `stereo temporal`.
+#[derive(ClapArgs, Debug)]
+pub struct TemporalArgs {
+    #[command(flatten)]
+    pub io: StereoIo,
+    /// No motion compensation: every frame of a window is merged where it is (the seed's
+    /// Fig. 3.20(a) baseline).
+    #[arg(long)]
+    pub no_motion: bool,
+    /// Block size of the motion estimation, pixels.
+    #[arg(long, default_value_t = 16)]
+    pub block: usize,
+    /// Motion search radius, pixels (both axes).
+    #[arg(long, default_value_t = 16)]
+    pub search: u32,
+    /// Exposures per cycle; frame i must have the time of frame i mod N (default: the
+    /// period the times show).
+    #[arg(long, value_name = "N")]
+    pub cycle: Option<usize>,
 }
 
 /// `stereo pairs`.
@@ -174,15 +198,17 @@ pub struct SpatialArgs {
 pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
     match a.command {
         StereoCommand::Spatial(a) => spatial(ctx, a),
+        StereoCommand::Temporal(a) => temporal(ctx, a),
         StereoCommand::Pairs(a) => pairs(ctx, a),
     }
 }
 
 impl StereoIo {
     /// The two cameras' sequences, checked to hold the same number of frames of one format.
-    fn open(&self) -> Result<(FrameSequence, FrameSequence, FrameFormat)> {
-        let left = open_camera("left", &self.left, self.left_times.as_deref())?;
-        let right = open_camera("right", &self.right, self.right_times.as_deref())?;
+    /// `cycle`: the exposure cycle both cameras must follow (checked frame by frame), or `None`.
+    fn open(&self, cycle: Option<usize>) -> Result<(FrameSequence, FrameSequence, FrameFormat)> {
+        let left = open_camera("left", &self.left, self.left_times.as_deref(), cycle)?;
+        let right = open_camera("right", &self.right, self.right_times.as_deref(), cycle)?;
         if left.len() != right.len() {
             bail!(
                 "the left camera has {} frames ({}), the right {} ({}): a stereo video needs one frame per camera per instant",
@@ -270,7 +296,12 @@ fn response_for(path: Option<&Path>, format: &FrameFormat) -> Result<Response> {
 }
 
 /// A camera's frames: the times from `times` (a file or a list), else the folder's exposures.txt.
-fn open_camera(name: &str, frames: &str, times: Option<&str>) -> Result<FrameSequence> {
+fn open_camera(
+    name: &str,
+    frames: &str,
+    times: Option<&str>,
+    cycle: Option<usize>,
+) -> Result<FrameSequence> {
     let path = Path::new(frames);
     let spec = FramesSpec::parse(frames);
     let times = match times {
@@ -308,7 +339,7 @@ fn open_camera(name: &str, frames: &str, times: Option<&str>) -> Result<FrameSeq
             None,
         )?);
     }
-    Ok(FrameSequence::open(name, &spec, &times, None)?)
+    Ok(FrameSequence::open(name, &spec, &times, cycle)?)
 }
 
 /// A side-by-side preview frame: left | right, each metered on its own smoothed level.
@@ -347,7 +378,7 @@ fn disparity_picture(d: &Image<f32>, max: u32) -> Result<CodeImage> {
 }
 
 fn spatial(ctx: &Ctx, a: SpatialArgs) -> Result<()> {
-    let (left, right, format) = a.io.open()?;
+    let (left, right, format) = a.io.open(None)?;
     let response = a.io.response(&format)?;
     let mut params = if a.naive {
         SpatialParams::naive()
@@ -449,11 +480,126 @@ fn spatial(ctx: &Ctx, a: SpatialArgs) -> Result<()> {
     Ok(())
 }
 
+fn temporal(ctx: &Ctx, a: TemporalArgs) -> Result<()> {
+    use hdrkit_stereo::{MotionParams, TemporalFrame, TemporalParams, TemporalStream};
+    let (left, right, format) = a.io.open(a.cycle)?;
+    let response = a.io.response(&format)?;
+    let params = TemporalParams {
+        motion: MotionParams {
+            block: a.block,
+            search: a.search,
+            compensate: !a.no_motion,
+            ..MotionParams::default()
+        },
+        ..TemporalParams::default()
+    };
+    let stream = |seq: &FrameSequence| -> Result<TemporalStream> {
+        let cycle = &seq.times()[..seq.cycle_len()];
+        let mut distinct = cycle.to_vec();
+        distinct.sort_by(f64::total_cmp);
+        distinct.dedup();
+        if a.cycle.is_none() && distinct.len() < cycle.len() {
+            bail!(
+                "the {} camera's exposure times do not repeat with a fixed cycle (times {:?} s); \
+                 pass --cycle N to name the first frame that breaks an N-exposure cycle",
+                seq.camera(),
+                seq.times()
+            );
+        }
+        if cycle.len() < 2 {
+            bail!(
+                "the {} camera's frames all have one exposure time ({} s): the temporal mode needs a cycle of two or more",
+                seq.camera(),
+                cycle[0]
+            );
+        }
+        Ok(TemporalStream::new(cycle, &response, &params)?)
+    };
+    let mut streams = [stream(&left)?, stream(&right)?];
+    if left.cycle_len() != right.cycle_len() {
+        bail!(
+            "the left camera cycles through {} exposures, the right through {}: the cameras of a rig alternate in step",
+            left.cycle_len(),
+            right.cycle_len()
+        );
+    }
+    let n = left.len();
+    if n < streams[0].cycle().len().max(streams[1].cycle().len()) {
+        bail!("{n} frames per camera: the temporal mode needs at least one whole exposure cycle");
+    }
+    let mut sinks = a.io.sinks(&format, n)?;
+    let mut preview = a.io.preview(&format)?;
+    let mut side = SideBySide::new();
+    let bar = progress_bar(ctx, n as u64, "temporal");
+    let start = std::time::Instant::now();
+    let mut moving = [0usize; 2];
+    let mut emit = |pair: [TemporalFrame; 2], sinks: &mut [Box<dyn HdrSink>; 2]| -> Result<()> {
+        for (k, f) in pair.iter().enumerate() {
+            sinks[k].write(&f.radiance)?;
+            moving[k] += f.report.moving_pixels;
+        }
+        if let Some(p) = preview.as_mut() {
+            p.write_rgb8(&side.frame(&pair[0].radiance, &pair[1].radiance))?;
+        }
+        bar.inc(1);
+        Ok(())
+    };
+    for i in 0..n {
+        for (k, seq) in [&left, &right].into_iter().enumerate() {
+            let (frame, t) = seq.load(i)?;
+            streams[k]
+                .push(frame, t)
+                .with_context(|| format!("{}", seq.paths()[i].display()))?;
+        }
+        // Both streams are in step (same cycle): frame i completes the same HDR frame in each.
+        while let Some(l) = streams[0].pop() {
+            let r = streams[1]
+                .pop()
+                .context("the right camera's stream fell behind the left one")?;
+            emit([l, r], &mut sinks)?;
+        }
+    }
+    let [sl, sr] = streams;
+    for pair in sl.finish()?.into_iter().zip(sr.finish()?) {
+        emit([pair.0, pair.1], &mut sinks)?;
+    }
+    bar.finish_and_clear();
+    for s in sinks.iter_mut() {
+        s.finish()?;
+    }
+    if let Some(p) = preview.as_mut() {
+        p.finish()?;
+    }
+    let written = sinks[0].frames_written();
+    let secs = start.elapsed().as_secs_f64();
+    say(format!(
+        "temporal HDR: {written} HDR frames per camera from {n} ({}x{}) into {} ({:.1} frames/s per camera, both cameras in turn); moving pixels {} left, {} right",
+        format.width,
+        format.height,
+        a.io.out.display(),
+        2.0 * written as f64 / secs.max(1e-9),
+        moving[0],
+        moving[1]
+    ));
+    ctx.emit(json!({
+        "command": "stereo temporal",
+        "out": a.io.out,
+        "frames": written,
+        "cycle": [left.cycle_len(), right.cycle_len()],
+        "width": format.width,
+        "height": format.height,
+        "motion_compensation": !a.no_motion,
+        "moving_pixels": moving,
+        "seconds": secs,
+    }));
+    Ok(())
+}
+
 fn pairs(ctx: &Ctx, a: PairsArgs) -> Result<()> {
     use hdrkit_metrics::{pu21_psnr, pu21_ssim, LinearHdrDisplay, Pu21Variant};
     use hdrkit_stereo::{pair_study, study::merge_series, PairStudy, Series};
     let load = |name: &str, frames: &str, times: Option<&str>| -> Result<Vec<(CodeImage, f64)>> {
-        let seq = open_camera(name, frames, times)?;
+        let seq = open_camera(name, frames, times, None)?;
         seq.check_frames()?;
         let mut v = seq.frames().collect::<std::result::Result<Vec<_>, _>>()?;
         v.sort_by(|x, y| x.1.total_cmp(&y.1));
