@@ -69,9 +69,42 @@ fn pair() -> (CodeImage, CodeImage) {
     )
 }
 
+/// Process CPU time (user + system) in seconds from /proc/self/stat, where there is one.
+fn cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
+}
+
 fn bench(c: &mut Criterion) {
     let (left, right) = pair();
     let response = Response::linear(8, 3).unwrap();
+    // CPU time per stereo frame: less sensitive than wall time to other work on shared cores.
+    let frames = 20;
+    let wall = std::time::Instant::now();
+    if let Some(t0) = cpu_seconds() {
+        for _ in 0..frames {
+            spatial_hdr(
+                &left,
+                0.04,
+                &right,
+                0.01,
+                &response,
+                &SpatialParams::default(),
+            )
+            .unwrap();
+        }
+        if let Some(t1) = cpu_seconds() {
+            println!(
+                "spatial_hdr default: {:.1} ms CPU per stereo frame, {:.1} ms wall, {} rayon threads",
+                (t1 - t0) * 1e3 / frames as f64,
+                wall.elapsed().as_secs_f64() * 1e3 / frames as f64,
+                rayon::current_num_threads()
+            );
+        }
+    }
     let mut g = c.benchmark_group("spatial_1024x768");
     g.sample_size(10).measurement_time(Duration::from_secs(8));
     let p = SpatialParams::default();

@@ -80,7 +80,10 @@ pub fn fetch(
             current.bits()
         )));
     }
-    let own = to_other.apply(current)?;
+    // The table must be for these codes (bits and channels); checked on one pixel, as the
+    // re-exposure itself is looked up only where a pixel keeps its own data.
+    let probe = CodeImage::new(1, 1, ch, current.bits(), CodeData::U16(vec![0; ch]))?;
+    to_other.apply(&probe)?;
     // Per region: Some(offset) to fetch, None to keep the re-exposed current data.
     let plan: Vec<Option<(i32, i32)>> = classes
         .iter()
@@ -96,9 +99,11 @@ pub fn fetch(
         labels,
         plan: &plan,
     };
-    let data = match (own.data(), other.data()) {
-        (CodeData::U8(a), CodeData::U8(b)) => CodeData::U8(layout.gather(a, b)),
-        (CodeData::U16(a), CodeData::U16(b)) => CodeData::U16(layout.gather(a, b)),
+    let data = match (current.data(), other.data()) {
+        (CodeData::U8(a), CodeData::U8(b)) => {
+            CodeData::U8(layout.gather(a, b, to_other, |z| z as u8))
+        }
+        (CodeData::U16(a), CodeData::U16(b)) => CodeData::U16(layout.gather(a, b, to_other, |z| z)),
         _ => {
             return Err(StereoError::Mismatch(
                 "the views store their codes in different widths (8 and 16 bits)".into(),
@@ -131,25 +136,32 @@ struct Layout<'a> {
 
 impl Layout<'_> {
     /// Rows in parallel: each pixel copies its channels from `other` at its region's offset, or
-    /// from `own` (the re-exposed current view).
-    fn gather<T: Copy + Default + Send + Sync>(&self, own: &[T], other: &[T]) -> Vec<T> {
+    /// takes its own codes in `current` re-exposed by `lut`.
+    fn gather<T: Copy + Default + Send + Sync + Into<u16>>(
+        &self,
+        current: &[T],
+        other: &[T],
+        lut: &CodeLut,
+        from: impl Fn(u16) -> T + Sync,
+    ) -> Vec<T> {
         let (w, h, ch) = (self.w, self.h, self.ch);
         let mut out = vec![T::default(); w * h * ch];
         out.par_chunks_mut(w * ch).enumerate().for_each(|(y, row)| {
-            for x in 0..w {
+            for (x, px) in row.chunks_exact_mut(ch).enumerate() {
                 let i = y * w + x;
-                let src = match self.plan[self.labels[i] as usize] {
-                    Some((dx, dy)) => {
-                        let (xo, yo) = (x as i64 + dx as i64, y as i64 + dy as i64);
-                        if xo >= 0 && yo >= 0 && (xo as usize) < w && (yo as usize) < h {
-                            &other[(yo as usize * w + xo as usize) * ch..][..ch]
-                        } else {
-                            &own[i * ch..][..ch]
+                let at = self.plan[self.labels[i] as usize].and_then(|(dx, dy)| {
+                    let (xo, yo) = (x as i64 + dx as i64, y as i64 + dy as i64);
+                    (xo >= 0 && yo >= 0 && (xo as usize) < w && (yo as usize) < h)
+                        .then(|| yo as usize * w + xo as usize)
+                });
+                match at {
+                    Some(j) => px.copy_from_slice(&other[j * ch..(j + 1) * ch]),
+                    None => {
+                        for (c, (o, &z)) in px.iter_mut().zip(&current[i * ch..]).enumerate() {
+                            *o = from(lut.get(z.into(), c));
                         }
                     }
-                    None => &own[i * ch..][..ch],
-                };
-                row[x * ch..(x + 1) * ch].copy_from_slice(src);
+                }
             }
         });
         out

@@ -25,7 +25,8 @@ use crate::matching::{match_regions, match_regions_coarse_to_fine, Cost, Search}
 use crate::merge::HatMerge;
 use crate::regions::Regions;
 use crate::segment::{oversegment, SegmentParams};
-use hdrkit_core::{CodeImage, Image, Radiance, Response, Weight};
+use hdrkit_core::{CodeData, CodeImage, Image, Radiance, Response, Weight};
+use rayon::prelude::*;
 
 /// How the current view is partitioned into regions.
 #[derive(Clone, Debug, PartialEq)]
@@ -266,7 +267,6 @@ fn prepare<'a>(
     } else {
         (right, t_right, left, t_left)
     };
-    let plain = CodeLut::identity(bits, ch)?.to_u8();
     let up = CodeLut::reexpose(response, bits, ch, t_short, t_long)?.to_u8();
     let down = CodeLut::reexpose(response, bits, ch, t_long, t_short)?.to_u8();
     Ok(Prepared {
@@ -275,11 +275,52 @@ fn prepare<'a>(
         t_left,
         t_right,
         left_is_long,
-        long_u8: plain.apply_u8(long)?,
-        short_u8: plain.apply_u8(short)?,
-        short_as_long: up.apply_u8(short)?,
-        long_as_short: down.apply_u8(long)?,
+        long_u8: to_u8(None, long)?,
+        short_u8: to_u8(None, short)?,
+        short_as_long: to_u8(Some(&up), short)?,
+        long_as_short: to_u8(Some(&down), long)?,
     })
+}
+
+/// `lut` (built for `codes`' depth and channels, output reduced to 8 bits) applied to every
+/// value, rows in parallel with the channel loop inside (the shared table's `apply_u8` pays a
+/// modulo per value); `None` is the plain reduction to 8 bits, a copy for 8-bit codes.
+fn to_u8(lut: Option<&CodeLut>, codes: &CodeImage) -> Result<Image<u8>> {
+    let (w, h, ch) = (codes.width(), codes.height(), codes.channels());
+    let plain;
+    let lut = match (lut, codes.data()) {
+        (None, CodeData::U8(v)) if codes.bits() == 8 => {
+            return Ok(Image::from_vec(w, h, ch, v.clone())?);
+        }
+        (None, _) => {
+            plain = CodeLut::identity(codes.bits(), ch)?.to_u8();
+            &plain
+        }
+        (Some(l), _) => l,
+    };
+    fn map<T: Copy + Into<u16> + Sync>(
+        lut: &CodeLut,
+        v: &[T],
+        row_len: usize,
+        ch: usize,
+    ) -> Vec<u8> {
+        let mut out = vec![0u8; v.len()];
+        out.par_chunks_mut(row_len)
+            .zip(v.par_chunks(row_len))
+            .for_each(|(o, i)| {
+                for (o, i) in o.chunks_exact_mut(ch).zip(i.chunks_exact(ch)) {
+                    for (c, (o, &z)) in o.iter_mut().zip(i).enumerate() {
+                        *o = lut.get(z.into(), c) as u8;
+                    }
+                }
+            });
+        out
+    }
+    let out = match codes.data() {
+        CodeData::U8(v) => map(lut, v, w * ch, ch),
+        CodeData::U16(v) => map(lut, v, w * ch, ch),
+    };
+    Ok(Image::from_vec(w, h, ch, out)?)
 }
 
 struct Enhanced {
@@ -404,4 +445,31 @@ fn enhance(
         fetched,
         report,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn matching_images_equal_the_shared_table_lookup() {
+        let r = Response::linear(12, 3).unwrap();
+        let data: Vec<u16> = (0..5 * 3 * 3).map(|i| (i * 97 % 4096) as u16).collect();
+        let codes = CodeImage::new(5, 3, 3, 12, CodeData::U16(data)).unwrap();
+        let lut = CodeLut::reexpose(&r, 12, 3, 0.01, 0.04).unwrap().to_u8();
+        assert_eq!(
+            to_u8(Some(&lut), &codes).unwrap(),
+            lut.apply_u8(&codes).unwrap()
+        );
+        let plain = CodeLut::identity(12, 3).unwrap().to_u8();
+        assert_eq!(
+            to_u8(None, &codes).unwrap(),
+            plain.apply_u8(&codes).unwrap()
+        );
+        let eight = CodeImage::from_u8(2, 1, 3, vec![0, 1, 2, 253, 254, 255]).unwrap();
+        assert_eq!(
+            to_u8(None, &eight).unwrap().data(),
+            &[0, 1, 2, 253, 254, 255]
+        );
+    }
 }
