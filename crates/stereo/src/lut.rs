@@ -163,8 +163,10 @@ impl CodeLut {
             .par_chunks_mut(chunk)
             .zip(input.par_chunks(chunk))
             .for_each(|(o, i)| {
-                for (k, (o, &z)) in o.iter_mut().zip(i).enumerate() {
-                    *o = out(self.table[z.into() as usize * ch + k % ch]);
+                for (o, z) in o.chunks_exact_mut(ch).zip(i.chunks_exact(ch)) {
+                    for c in 0..ch {
+                        o[c] = out(self.table[z[c].into() as usize * ch + c]);
+                    }
                 }
             });
         result

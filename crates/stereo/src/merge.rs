@@ -152,10 +152,13 @@ impl HatMerge {
 #[inline]
 fn accumulate(acc: &mut [[f32; 2]], data: &CodeData, start: usize, ch: usize, tab: &[[f32; 2]]) {
     fn run<T: Copy + Into<usize>>(acc: &mut [[f32; 2]], codes: &[T], ch: usize, tab: &[[f32; 2]]) {
-        for (i, (a, &z)) in acc.iter_mut().zip(codes).enumerate() {
-            let p = tab[z.into() * ch + i % ch];
-            a[0] += p[0];
-            a[1] += p[1];
+        // Pixel by pixel, so the channel is the inner index (no `i % ch` per value).
+        for (a, z) in acc.chunks_exact_mut(ch).zip(codes.chunks_exact(ch)) {
+            for c in 0..ch {
+                let p = tab[z[c].into() * ch + c];
+                a[c][0] += p[0];
+                a[c][1] += p[1];
+            }
         }
     }
     let n = acc.len();
