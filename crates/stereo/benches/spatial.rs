@@ -111,6 +111,29 @@ fn bench(c: &mut Criterion) {
     g.bench_function("spatial_hdr_default", |b| {
         b.iter(|| spatial_hdr(&left, 0.04, &right, 0.01, &response, &p).unwrap())
     });
+    let exhaustive = SpatialParams {
+        coarse_to_fine: false,
+        ..SpatialParams::default()
+    };
+    g.bench_function("spatial_hdr_default_exhaustive", |b| {
+        b.iter(|| spatial_hdr(&left, 0.04, &right, 0.01, &response, &exhaustive).unwrap())
+    });
+    let a = spatial_hdr(&left, 0.04, &right, 0.01, &response, &p).unwrap();
+    let e = spatial_hdr(&left, 0.04, &right, 0.01, &response, &exhaustive).unwrap();
+    let same = |x: &hdrkit_core::Image<f32>, y: &hdrkit_core::Image<f32>| {
+        let n = x
+            .data()
+            .iter()
+            .zip(y.data())
+            .filter(|(a, b)| a == b || (a.is_nan() && b.is_nan()))
+            .count();
+        100.0 * n as f64 / x.data().len() as f64
+    };
+    println!(
+        "coarse-to-fine vs exhaustive: same disparity at {:.2}% (left) and {:.2}% (right) of the pixels",
+        same(&a.left_disparity, &e.left_disparity),
+        same(&a.right_disparity, &e.right_disparity)
+    );
     let naive = SpatialParams::naive();
     g.bench_function("spatial_hdr_naive", |b| {
         b.iter(|| spatial_hdr(&left, 0.04, &right, 0.01, &response, &naive).unwrap())
