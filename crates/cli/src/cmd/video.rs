@@ -76,10 +76,23 @@ pub struct PreviewArgs {
     /// Exposure compensation in stops, after metering.
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub ev: f32,
+    /// Tone mapping: exposure (metered, smoothed over frames) or retina (the seed's §3.7 local
+    /// retina model, per frame).
+    #[arg(long, value_enum, default_value = "exposure")]
+    pub operator: PreviewOperator,
     /// Smoothing of the metered brightness over frames: 0 meters every frame on its own
     /// (flicker), values near 1 adapt slowly. Default 0.9.
     #[arg(long, default_value_t = 0.9)]
     pub adapt: f64,
+}
+
+/// Tone mapping of a preview.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum PreviewOperator {
+    /// Exposure metered on the log-average, smoothed over frames (no flicker).
+    Exposure,
+    /// The retina-inspired local operator of seed 002 §3.7 with its post-processing.
+    Retina,
 }
 
 pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
@@ -257,7 +270,11 @@ fn preview(ctx: &Ctx, a: PreviewArgs) -> Result<()> {
                 size.unwrap().1
             );
         }
-        let rgb = meter.display(&f);
+        let rgb = match a.operator {
+            PreviewOperator::Exposure => meter.display(&f),
+            PreviewOperator::Retina => retina_rgb8(&f),
+        };
+        meter.frames += 1;
         let sink = match &mut sink {
             Some(s) => s,
             None => sink.insert(hdrkit_video::open_preview(
@@ -323,13 +340,25 @@ impl SmoothedMeter {
             let k = (stat.ln() - level).exp() as f32;
             out.data_mut().iter_mut().for_each(|v| *v *= k);
         }
-        self.frames += 1;
-        let bytes = encode_u8(&out, Encoding::Srgb);
-        if out.channels() == 3 {
-            bytes
-        } else {
-            let ch = out.channels();
-            bytes.chunks_exact(ch).flat_map(|p| [p[0]; 3]).collect()
-        }
+        rgb8(encode_u8(&out, Encoding::Srgb), out.channels())
+    }
+}
+
+/// The retina operator's output (already display-encoded) as 8-bit RGB.
+fn retina_rgb8(frame: &Radiance) -> Vec<u8> {
+    use hdrkit_tonemap::{encode_u8, retina, Encoding, RetinaParams};
+    let (out, _) = retina(frame, &RetinaParams::default());
+    rgb8(encode_u8(&out, Encoding::Linear), out.channels())
+}
+
+/// Interleaved 8-bit values as RGB (a grey channel repeated three times).
+fn rgb8(bytes: Vec<u8>, channels: usize) -> Vec<u8> {
+    if channels == 3 {
+        bytes
+    } else {
+        bytes
+            .chunks_exact(channels)
+            .flat_map(|p| [p[0]; 3])
+            .collect()
     }
 }
