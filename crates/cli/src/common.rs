@@ -323,7 +323,7 @@ pub fn is_picture_file(p: &Path) -> bool {
 #[derive(ClapArgs, Clone, Debug)]
 pub struct CameraArgs {
     /// Response curve: linear, srgb, gamma[:G], filmic[:C], or a response CSV file (inverse
-    /// table). Default: srgb for `simulate`, linear for `capture` (the seed's cameras).
+    /// table). Default: srgb (`--curve linear` for the stereo seed's cameras).
     #[arg(long)]
     pub curve: Option<String>,
     /// Bits per code (1..16).

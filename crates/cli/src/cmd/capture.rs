@@ -106,7 +106,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
             vec![vec![long], vec![short]]
         }
     };
-    let camera = a.camera.camera("linear")?;
+    let camera = a.camera.camera("srgb")?;
     let textures = a
         .texture
         .iter()

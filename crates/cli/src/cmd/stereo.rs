@@ -190,7 +190,8 @@ pub struct SpatialArgs {
     /// Vertical tolerance, ± pixels.
     #[arg(long, default_value_t = 2)]
     pub vertical: u32,
-    /// Also write false-colour disparity maps into DIR/disparity/.
+    /// Also write false-colour disparity maps into DIR/disparity/ (viridis from 0 to the first
+    /// frame's largest disparity, the same scale for every frame).
     #[arg(long)]
     pub disparity: bool,
 }
@@ -367,12 +368,12 @@ impl SideBySide {
 }
 
 /// A disparity map in false colour (viridis, 0 … `max` pixels), as 8-bit RGB codes.
-fn disparity_picture(d: &Image<f32>, max: u32) -> Result<CodeImage> {
+fn disparity_picture(d: &Image<f32>, max: f32) -> Result<CodeImage> {
     let map = hdrkit_viz::ColourMap::Viridis.table(256);
     let data = d
         .data()
         .iter()
-        .flat_map(|&v| map[((v / max.max(1) as f32).clamp(0.0, 1.0) * 255.0).round() as usize])
+        .flat_map(|&v| map[((v / max.max(1.0)).clamp(0.0, 1.0) * 255.0).round() as usize])
         .collect();
     Ok(CodeImage::from_u8(d.width(), d.height(), 3, data)?)
 }
@@ -408,6 +409,7 @@ fn spatial(ctx: &Ctx, a: SpatialArgs) -> Result<()> {
         std::fs::create_dir_all(&disparity_dir)
             .with_context(|| format!("{}: cannot create folder", disparity_dir.display()))?;
     }
+    let mut disparity_scale: Option<f32> = None;
     let bar = progress_bar(ctx, n as u64, "spatial");
     let mut totals = [0usize; 4];
     let start = std::time::Instant::now();
@@ -432,7 +434,9 @@ fn spatial(ctx: &Ctx, a: SpatialArgs) -> Result<()> {
                 ("right", &hdr.right_disparity),
             ] {
                 let path = disparity_dir.join(format!("{name}_{i:05}.png"));
-                hdrkit_io::write_codes(&path, &disparity_picture(d, params.max_disparity)?)?;
+                let scale = *disparity_scale
+                    .get_or_insert_with(|| d.data().iter().copied().fold(1.0, f32::max));
+                hdrkit_io::write_codes(&path, &disparity_picture(d, scale)?)?;
             }
         }
         for v in [&hdr.report.left, &hdr.report.right] {
