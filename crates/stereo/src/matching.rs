@@ -223,7 +223,14 @@ fn best_offset(
     let need = regions.size(s).div_ceil(2);
     for dy in search.dy.0..=search.dy.1 {
         for dx in search.dx.0..=search.dx.1 {
-            let Some(c) = region_cost(regions, s, current, other, dx, dy, cost, need) else {
+            let c = match (cost, best) {
+                // SAD stops summing once the candidate cannot win (same winner, fewer sums).
+                (Cost::Sad, Some(b)) => {
+                    sad_bounded(regions, s, current, other, dx, dy, need, b.cost)
+                }
+                _ => region_cost(regions, s, current, other, dx, dy, cost, need),
+            };
+            let Some(c) = c else {
                 continue;
             };
             let better = match best {
@@ -238,6 +245,57 @@ fn best_offset(
         }
     }
     best
+}
+
+/// The SAD cost of region `s` at (dx, dy) exactly as [`region_cost`] computes it, except that
+/// it returns `f32::INFINITY` as soon as the partial sum proves the mean exceeds `bound` (with a
+/// margin far above f32 rounding, so a candidate that could tie or win is always finished).
+#[allow(clippy::too_many_arguments)]
+fn sad_bounded(
+    regions: &Regions,
+    s: usize,
+    current: &Image<u8>,
+    other: &Image<u8>,
+    dx: i32,
+    dy: i32,
+    need: usize,
+    bound: f32,
+) -> Option<f32> {
+    let (w, h) = (regions.width() as i64, regions.height() as i64);
+    let ch = current.channels();
+    let span = |run: &crate::regions::Run| {
+        let yo = run.y as i64 + dy as i64;
+        let xa = (run.x0 as i64).max(-(dx as i64));
+        let xb = (run.x1 as i64).min(w - dx as i64);
+        (yo >= 0 && yo < h && xa < xb).then_some((yo as usize, xa, xb))
+    };
+    let n: usize = regions
+        .runs(s)
+        .iter()
+        .filter_map(|r| span(r).map(|(_, xa, xb)| (xb - xa) as usize))
+        .sum();
+    if n < need || n == 0 {
+        return None;
+    }
+    let values = (n * ch) as f64;
+    let limit = (bound as f64 * (1.0 + 1e-5) * values).ceil() as u64;
+    let mut sad = 0u64;
+    for run in regions.runs(s) {
+        let Some((yo, xa, xb)) = span(run) else {
+            continue;
+        };
+        let a = &current.row(run.y as usize)[xa as usize * ch..xb as usize * ch];
+        let b = &other.row(yo)[(xa + dx as i64) as usize * ch..(xb + dx as i64) as usize * ch];
+        sad += a
+            .iter()
+            .zip(b)
+            .map(|(&p, &q)| p.abs_diff(q) as u32)
+            .sum::<u32>() as u64;
+        if sad > limit {
+            return Some(f32::INFINITY);
+        }
+    }
+    Some((sad as f64 / values) as f32)
 }
 
 /// The cost of region `s` at offset (dx, dy), or `None` when fewer than `need` pixels overlap.
@@ -359,6 +417,54 @@ mod tests {
                     assert_eq!((m.dx, m.dy), (-7, 1), "{cost:?} block {s}");
                     assert!(m.cost.abs() < 1e-6);
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn bounded_sad_picks_the_same_winner_as_the_plain_sum() {
+        // The search without the bound, for comparison.
+        fn plain(r: &Regions, s: usize, a: &Image<u8>, b: &Image<u8>, q: &Search) -> Option<Match> {
+            let need = r.size(s).div_ceil(2);
+            let mut best: Option<Match> = None;
+            for dy in q.dy.0..=q.dy.1 {
+                for dx in q.dx.0..=q.dx.1 {
+                    let Some(c) = region_cost(r, s, a, b, dx, dy, Cost::Sad, need) else {
+                        continue;
+                    };
+                    if best.is_none_or(|b| {
+                        c < b.cost || (c == b.cost && dx.abs() + dy.abs() < b.dx.abs() + b.dy.abs())
+                    }) {
+                        best = Some(Match { dx, dy, cost: c });
+                    }
+                }
+            }
+            best
+        }
+        let left = texture(60, 30, 3);
+        // A noisy, shifted, partly flat copy: many near-ties and partial overlaps.
+        let mut right = shifted(&left, -4, 1);
+        for (i, v) in right.data_mut().iter_mut().enumerate() {
+            if i % 7 == 0 {
+                *v = v.wrapping_add(9);
+            }
+            if (i / 3) % 60 < 12 {
+                *v = 128;
+            }
+        }
+        let search = Search {
+            dx: (-9, 2),
+            dy: (-2, 2),
+        };
+        for block in [3, 5, 8] {
+            let regions = Regions::grid(60, 30, block).unwrap();
+            for s in 0..regions.count() {
+                let fast = best_offset(&regions, s, &left, &right, &search, Cost::Sad);
+                assert_eq!(
+                    fast,
+                    plain(&regions, s, &left, &right, &search),
+                    "block {block} region {s}"
+                );
             }
         }
     }
