@@ -117,17 +117,32 @@ impl Stats {
             .enumerate()
             .map(|(k, chunk)| {
                 let mut s = vec![0u64; n * stride];
+                let mut acc = vec![0u64; ch];
                 for (r, row) in chunk.chunks_exact(w).enumerate() {
                     let y = (k * rows_per_chunk + r) as u64;
                     let px = &img.data[(k * rows_per_chunk + r) * w * ch..][..w * ch];
-                    for (x, (&l, p)) in row.iter().zip(px.chunks_exact(ch)).enumerate() {
-                        let e = &mut s[l as usize * stride..(l as usize + 1) * stride];
-                        for (e, &v) in e.iter_mut().zip(p) {
-                            *e += v as u64;
+                    // One update per run of equal labels.
+                    let mut x0 = 0;
+                    for x in 1..=w {
+                        if x < w && row[x] == row[x0] {
+                            continue;
                         }
-                        e[ch] += 1;
-                        e[ch + 1] += x as u64;
-                        e[ch + 2] += y;
+                        let l = row[x0] as usize;
+                        acc.fill(0);
+                        for p in px[x0 * ch..x * ch].chunks_exact(ch) {
+                            for (a, &v) in acc.iter_mut().zip(p) {
+                                *a += v as u64;
+                            }
+                        }
+                        let e = &mut s[l * stride..(l + 1) * stride];
+                        for (e, a) in e.iter_mut().zip(&acc) {
+                            *e += a;
+                        }
+                        let len = (x - x0) as u64;
+                        e[ch] += len;
+                        e[ch + 1] += (x0 + x - 1) as u64 * len / 2;
+                        e[ch + 2] += y * len;
+                        x0 = x;
                     }
                 }
                 s
