@@ -367,13 +367,20 @@ impl SideBySide {
     }
 }
 
-/// A disparity map in false colour (viridis, 0 … `max` pixels), as 8-bit RGB codes.
+/// A disparity map in false colour (viridis, 0 … `max` pixels), as 8-bit RGB codes; pixels
+/// without a disparity (NaN: regions that keep their own data) are grey.
 fn disparity_picture(d: &Image<f32>, max: f32) -> Result<CodeImage> {
     let map = hdrkit_viz::ColourMap::Viridis.table(256);
     let data = d
         .data()
         .iter()
-        .flat_map(|&v| map[((v / max.max(1.0)).clamp(0.0, 1.0) * 255.0).round() as usize])
+        .flat_map(|&v| {
+            if v.is_finite() {
+                map[((v / max.max(1.0)).clamp(0.0, 1.0) * 255.0).round() as usize]
+            } else {
+                [128, 128, 128]
+            }
+        })
         .collect();
     Ok(CodeImage::from_u8(d.width(), d.height(), 3, data)?)
 }
