@@ -73,21 +73,8 @@ pub struct TemporalArgs {
 /// `stereo pairs`.
 #[derive(ClapArgs, Debug)]
 pub struct PairsArgs {
-    /// Left camera's exposure series of a still scene: folder (with exposures.txt) or pattern.
-    #[arg(long, value_name = "FRAMES")]
-    pub left: String,
-    /// Right camera's series, the same exposure times.
-    #[arg(long, value_name = "FRAMES")]
-    pub right: String,
-    /// Left exposure times (file or list), default the folder's exposures.txt.
-    #[arg(long, value_name = "FILE|T1,T2,..")]
-    pub left_times: Option<String>,
-    /// Right exposure times, as --left-times.
-    #[arg(long, value_name = "FILE|T1,T2,..")]
-    pub right_times: Option<String>,
-    /// Inverse camera response (hdrkit's CSV). Default: linear.
-    #[arg(long, value_name = "FILE")]
-    pub response: Option<PathBuf>,
+    #[command(flatten)]
+    pub cameras: Cameras,
     /// The right view's reference radiance (e.g. a ground truth), in the response's units.
     /// Default: the hat merge of the whole right series, as in the seed.
     #[arg(long, value_name = "FILE")]
@@ -110,9 +97,9 @@ pub enum PairMetric {
     Pu21Psnr,
 }
 
-/// Where the two cameras' frames, their times and the response come from, and where HDR goes.
+/// The two cameras' frames, their exposure times and their response.
 #[derive(ClapArgs, Debug)]
-pub struct StereoIo {
+pub struct Cameras {
     /// Left camera: folder, pattern (left_%04d.png, *.tif) or one image.
     #[arg(long, value_name = "FRAMES")]
     pub left: String,
@@ -130,6 +117,13 @@ pub struct StereoIo {
     /// seed's cameras (§3.1.2).
     #[arg(long, value_name = "FILE")]
     pub response: Option<PathBuf>,
+}
+
+/// The two cameras and where HDR goes.
+#[derive(ClapArgs, Debug)]
+pub struct StereoIo {
+    #[command(flatten)]
+    pub cameras: Cameras,
     /// Output folder: left/ and right/ EXR sequences (NAME_00000.exr), or left.hkrv and
     /// right.hkrv with --raw.
     #[arg(short, long, value_name = "DIR")]
@@ -208,15 +202,16 @@ impl StereoIo {
     /// The two cameras' sequences, checked to hold the same number of frames of one format.
     /// `cycle`: the exposure cycle both cameras must follow (checked frame by frame), or `None`.
     fn open(&self, cycle: Option<usize>) -> Result<(FrameSequence, FrameSequence, FrameFormat)> {
-        let left = open_camera("left", &self.left, self.left_times.as_deref(), cycle)?;
-        let right = open_camera("right", &self.right, self.right_times.as_deref(), cycle)?;
+        let c = &self.cameras;
+        let left = open_camera("left", &c.left, c.left_times.as_deref(), cycle)?;
+        let right = open_camera("right", &c.right, c.right_times.as_deref(), cycle)?;
         if left.len() != right.len() {
             bail!(
                 "the left camera has {} frames ({}), the right {} ({}): a stereo video needs one frame per camera per instant",
                 left.len(),
-                self.left,
+                c.left,
                 right.len(),
-                self.right
+                c.right
             );
         }
         let lf = left.check_frames()?;
@@ -228,19 +223,19 @@ impl StereoIo {
                 lf.height,
                 lf.channels,
                 lf.bits,
-                self.left,
+                c.left,
                 rf.width,
                 rf.height,
                 rf.channels,
                 rf.bits,
-                self.right
+                c.right
             );
         }
         Ok((left, right, lf))
     }
 
     fn response(&self, format: &FrameFormat) -> Result<Response> {
-        response_for(self.response.as_deref(), format)
+        response_for(self.cameras.response.as_deref(), format)
     }
 
     /// One HDR sink per view.
@@ -616,8 +611,9 @@ fn pairs(ctx: &Ctx, a: PairsArgs) -> Result<()> {
         v.sort_by(|x, y| x.1.total_cmp(&y.1));
         Ok(v)
     };
-    let left = load("left", &a.left, a.left_times.as_deref())?;
-    let right = load("right", &a.right, a.right_times.as_deref())?;
+    let c = &a.cameras;
+    let left = load("left", &c.left, c.left_times.as_deref())?;
+    let right = load("right", &c.right, c.right_times.as_deref())?;
     let times: Vec<f64> = right.iter().map(|f| f.1).collect();
     let same = left.len() == right.len()
         && left
@@ -644,7 +640,7 @@ fn pairs(ctx: &Ctx, a: PairsArgs) -> Result<()> {
             rf.channels
         );
     }
-    let response = response_for(a.response.as_deref(), &rf)?;
+    let response = response_for(c.response.as_deref(), &rf)?;
     let reference = match &a.reference {
         Some(p) => crate::common::read_radiance(p, false)?,
         None => merge_series(&r, &times, &response)?,
