@@ -29,6 +29,7 @@ mod camera;
 mod curve;
 mod error;
 mod scene;
+pub mod texture;
 
 pub use bracket::{auto_times, Bracketing};
 pub use camera::{Camera, MAX_FULL_WELL};

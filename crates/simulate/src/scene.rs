@@ -1,6 +1,7 @@
 //! Built-in synthetic scenes with known radiance (ground truth for calibration and merging).
 
 use crate::error::{Result, SimError};
+use crate::texture::{hash01, value_noise};
 use hdrkit_core::Radiance;
 use rayon::prelude::*;
 
@@ -234,32 +235,11 @@ fn ramp(x: usize, y: usize, w: usize, h: usize) -> [f64; 3] {
 
 // ---- procedural texture helpers ----
 
-fn hash(ix: i64, iy: i64, salt: u64) -> f64 {
-    let mut z = (ix as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
-        ^ (iy as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F)
-        ^ salt.wrapping_mul(0x1656_67B1_9E37_79F9);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^= z >> 31;
-    (z >> 11) as f64 / (1u64 << 53) as f64
-}
-
-/// Smooth value noise in [0, 1).
-fn noise(x: f64, y: f64, salt: u64) -> f64 {
-    let (fx, fy) = (x.floor(), y.floor());
-    let (ix, iy) = (fx as i64, fy as i64);
-    let s = |t: f64| t * t * (3.0 - 2.0 * t);
-    let (tx, ty) = (s(x - fx), s(y - fy));
-    let a = hash(ix, iy, salt) * (1.0 - tx) + hash(ix + 1, iy, salt) * tx;
-    let b = hash(ix, iy + 1, salt) * (1.0 - tx) + hash(ix + 1, iy + 1, salt) * tx;
-    a * (1.0 - ty) + b * ty
-}
-
 /// Fractal noise, 4 octaves, in [0, 1).
 fn fbm(x: f64, y: f64, salt: u64) -> f64 {
     let (mut sum, mut amp, mut f, mut norm) = (0.0, 0.5, 1.0, 0.0);
     for o in 0..4 {
-        sum += amp * noise(x * f, y * f, salt + o);
+        sum += amp * value_noise(x * f, y * f, salt + o);
         norm += amp;
         amp *= 0.5;
         f *= 2.03;
@@ -344,7 +324,7 @@ fn window(px: f64, py: f64, w: f64, h: f64) -> [f64; 3] {
             || (v - mid_v).abs() < 0.5 * frame;
         if on_frame {
             // Painted frame, back-lit: dim, a little brighter toward the glass edges.
-            let grain = 0.9 + 0.2 * noise(u * 300.0, v * 40.0, 7);
+            let grain = 0.9 + 0.2 * value_noise(u * 300.0, v * 40.0, 7);
             return scale3([0.9, 0.86, 0.8], 0.08 * grain);
         }
         return outside(u, v, aspect, dist(SUN.0, SUN.1));
@@ -376,7 +356,7 @@ fn window(px: f64, py: f64, w: f64, h: f64) -> [f64; 3] {
     if v >= floor_v {
         // Wooden planks with grain and seams; a sunlit patch with the window's cross in shadow.
         let row = ((v - floor_v) / 0.045).floor();
-        let offset = hash(row as i64, 0, 11) * 0.3;
+        let offset = hash01(row as i64, 0, 11) * 0.3;
         let plank_u = (u * aspect / 0.3 + offset).fract();
         let seam = (v - floor_v) / 0.045 - row;
         let edge = smoothstep(0.0, 0.06, seam)
@@ -441,7 +421,7 @@ fn bookshelf(u: f64, v: f64, r: (f64, f64, f64, f64), aspect: f64, glow: f64) ->
     let x = (u - s0 - side) * aspect / 0.018;
     let i = x.floor() as i64;
     let fx = x - i as f64;
-    let height = 0.6 + 0.35 * hash(i, k as i64, 31);
+    let height = 0.6 + 0.35 * hash01(i, k as i64, 31);
     let palette = [
         [0.55, 0.08, 0.06],
         [0.10, 0.35, 0.12],
@@ -451,9 +431,9 @@ fn bookshelf(u: f64, v: f64, r: (f64, f64, f64, f64), aspect: f64, glow: f64) ->
         [0.12, 0.10, 0.09],
         [0.45, 0.12, 0.40],
     ];
-    let colour = palette[(hash(i, k as i64, 37) * palette.len() as f64) as usize % palette.len()];
+    let colour = palette[(hash01(i, k as i64, 37) * palette.len() as f64) as usize % palette.len()];
     let back = light * shade;
-    if 0.94 - within < height * 0.94 && fx > 0.08 && hash(i, k as i64, 41) > 0.12 {
+    if 0.94 - within < height * 0.94 && fx > 0.08 && hash01(i, k as i64, 41) > 0.12 {
         let spine = 0.85 + 0.3 * (1.0 - (2.0 * fx - 1.0).powi(2));
         return scale3(colour, back * spine * 0.9);
     }
@@ -463,8 +443,9 @@ fn bookshelf(u: f64, v: f64, r: (f64, f64, f64, f64), aspect: f64, glow: f64) ->
 /// The view through the window: sky with clouds and the sun, hills below a tree line.
 fn outside(u: f64, v: f64, aspect: f64, d_sun: f64) -> [f64; 3] {
     let (_, _, h0, _) = WIN;
-    let horizon =
-        0.47 - 0.035 * fbm(u * aspect * 6.0, 0.5, 51) - 0.01 * noise(u * aspect * 60.0, 1.5, 52);
+    let horizon = 0.47
+        - 0.035 * fbm(u * aspect * 6.0, 0.5, 51)
+        - 0.01 * value_noise(u * aspect * 60.0, 1.5, 52);
     if v > horizon {
         let t = ((v - horizon) / 0.1).clamp(0.0, 1.0);
         let hills = lerp3([5.0, 11.0, 4.0], [9.0, 17.0, 6.0], t);

@@ -5,6 +5,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use hdrkit_core::{CodeImage, Response};
+use hdrkit_simulate::texture::value_noise;
 use hdrkit_stereo::{
     match_regions, match_regions_coarse_to_fine, oversegment, spatial_hdr, CodeLut, Cost, Search,
     SegmentParams, SpatialParams,
@@ -14,22 +15,9 @@ use std::time::Duration;
 const W: usize = 1024;
 const H: usize = 768;
 
-fn hash(x: i64, y: i64, c: u64) -> f32 {
-    let mut v = (x as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
-        ^ (y as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F)
-        ^ c.wrapping_mul(0x1656_67B1_9E37_79F9);
-    v ^= v >> 29;
-    v = v.wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    v ^= v >> 32;
-    (v >> 40) as f32 / (1u64 << 24) as f32
-}
-
+/// Value noise with features `s` pixels apart.
 fn noise(u: usize, v: usize, s: usize, c: u64) -> f32 {
-    let (x0, y0) = ((u / s) as i64, (v / s) as i64);
-    let (a, b) = ((u % s) as f32 / s as f32, (v % s) as f32 / s as f32);
-    let l = |x, y| hash(x, y, c);
-    (1.0 - b) * ((1.0 - a) * l(x0, y0) + a * l(x0 + 1, y0))
-        + b * ((1.0 - a) * l(x0, y0 + 1) + a * l(x0 + 1, y0 + 1))
+    value_noise(u as f64 / s as f64, v as f64 / s as f64, c) as f32
 }
 
 /// Radiance at scene column u, row v (background behind a foreground rectangle).

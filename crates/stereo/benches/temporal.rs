@@ -8,6 +8,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use hdrkit_core::{CodeImage, Response};
+use hdrkit_simulate::texture::hash01;
 use hdrkit_stereo::{align, MotionParams, TemporalParams, TemporalStream};
 use std::time::Duration;
 
@@ -17,13 +18,7 @@ const FRAMES: usize = 8;
 const CYCLE: [f64; 2] = [0.02, 0.005];
 
 fn hash(x: usize, y: usize, c: usize) -> f64 {
-    let v = (x as u32)
-        .wrapping_mul(73856093)
-        .wrapping_add((y as u32).wrapping_mul(19349663))
-        .wrapping_add((c as u32).wrapping_mul(83492791))
-        .wrapping_mul(2654435761)
-        >> 8;
-    v as f64 / (1u32 << 24) as f64
+    hash01(x as i64, y as i64, c as u64)
 }
 
 /// Frame k at time t through a linear 8-bit camera with about 1.5 codes of noise:

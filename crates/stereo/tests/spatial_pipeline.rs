@@ -4,6 +4,7 @@
 //! a linear 8-bit response at two times 4:1.
 
 use hdrkit_core::{stats::median, CodeImage, Image, Response};
+use hdrkit_simulate::texture::value_noise;
 use hdrkit_stereo::{spatial_hdr, Segmentation, SpatialHdr, SpatialParams, StereoError};
 
 const W: usize = 192;
@@ -13,25 +14,9 @@ const D_FG: usize = 16;
 const T_LONG: f64 = 0.04;
 const T_SHORT: f64 = 0.01;
 
-fn hash(x: i64, y: i64, c: u64) -> f64 {
-    let mut v = (x as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
-        ^ (y as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F)
-        ^ c.wrapping_mul(0x1656_67B1_9E37_79F9);
-    v ^= v >> 29;
-    v = v.wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    v ^= v >> 32;
-    (v >> 11) as f64 / (1u64 << 53) as f64
-}
-
-/// Value noise in [0, 1): bilinear between hashed lattice points every `s` pixels.
+/// Value noise in [0, 1) with features `s` pixels apart.
 fn noise(u: f64, v: f64, s: f64, c: u64) -> f64 {
-    let (fu, fv) = (u / s, v / s);
-    let (x0, y0) = (fu.floor(), fv.floor());
-    let (a, b) = (fu - x0, fv - y0);
-    let (x0, y0) = (x0 as i64, y0 as i64);
-    let l = |x, y| hash(x, y, c);
-    (1.0 - b) * ((1.0 - a) * l(x0, y0) + a * l(x0 + 1, y0))
-        + b * ((1.0 - a) * l(x0, y0 + 1) + a * l(x0 + 1, y0 + 1))
+    value_noise(u / s, v / s, c)
 }
 
 fn in_fg(u: usize, v: usize) -> bool {

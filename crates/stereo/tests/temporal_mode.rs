@@ -2,19 +2,14 @@
 //! order, motion compensation against the no-compensation baseline, clipped regions, bad input.
 
 use hdrkit_core::{CodeData, CodeImage, Radiance, Response};
+use hdrkit_simulate::texture::hash01;
 use hdrkit_stereo::{
     temporal_hdr, MotionParams, StereoError, TemporalFrame, TemporalParams, TemporalStream,
 };
 
 /// A hash texture in [0, 1).
 fn hash(x: usize, y: usize, c: usize) -> f64 {
-    let v = (x as u32)
-        .wrapping_mul(73856093)
-        .wrapping_add((y as u32).wrapping_mul(19349663))
-        .wrapping_add((c as u32).wrapping_mul(83492791))
-        .wrapping_mul(2654435761)
-        >> 8;
-    v as f64 / (1u32 << 24) as f64
+    hash01(x as i64, y as i64, c as u64)
 }
 
 /// Linear 8-bit RGB camera (f⁻¹(z) = z/128, as `Response::linear`): z = round(E · t · 128).
