@@ -105,7 +105,11 @@ fn spatial_mode_keeps_frame_count_and_order() {
             ["frame_00000.exr", "frame_00001.exr", "frame_00002.exr"]
         );
     }
-    assert_eq!(files(&out.join("disparity")).len(), 6);
+    assert_eq!(
+        files(&out.join("disparity")).len(),
+        12,
+        "PFM and PNG per view and frame"
+    );
     assert_eq!(files(&tmp.path().join("preview")).len(), 3);
     // Raw video output, read back.
     let raw = tmp.path().join("raw");

@@ -184,8 +184,9 @@ pub struct SpatialArgs {
     /// Vertical tolerance, ± pixels.
     #[arg(long, default_value_t = 2)]
     pub vertical: u32,
-    /// Also write false-colour disparity maps into DIR/disparity/ (viridis from 0 to the first
-    /// frame's largest disparity, the same scale for every frame).
+    /// Also write the disparity maps into DIR/disparity/: VIEW_NNNNN.pfm (pixels, float; NaN
+    /// where a region keeps its own data) and VIEW_NNNNN.png (viridis from 0 to the first frame's
+    /// largest disparity, the same scale for every frame).
     #[arg(long)]
     pub disparity: bool,
 }
@@ -435,7 +436,9 @@ fn spatial(ctx: &Ctx, a: SpatialArgs) -> Result<()> {
                 ("left", &hdr.left_disparity),
                 ("right", &hdr.right_disparity),
             ] {
-                let path = disparity_dir.join(format!("{name}_{i:05}.png"));
+                let stem = disparity_dir.join(format!("{name}_{i:05}"));
+                hdrkit_io::write_radiance(&stem.with_extension("pfm"), d)?;
+                let path = stem.with_extension("png");
                 let scale = *disparity_scale
                     .get_or_insert_with(|| d.data().iter().copied().fold(1.0, f32::max));
                 hdrkit_io::write_codes(&path, &disparity_picture(d, scale)?)?;
