@@ -73,6 +73,7 @@ def main():
     ap.add_argument("--width", type=int, default=640)
     ap.add_argument("--height", type=int, default=480)
     ap.add_argument("--hdrkit", default=None)
+    ap.add_argument("--spatial-args", default="", help="extra options for hdrkit stereo spatial, e.g. '--cell 10'")
     a = ap.parse_args()
     import cv2
 
@@ -98,7 +99,7 @@ def main():
         results = {"size": [a.width, a.height], "max_true_disparity_px": max_d,
                    "real_textures": len(textures) // 2}
         maps = {}
-        for name, extra in [("hdrkit", []), ("hdrkit naive", ["--naive"])]:
+        for name, extra in [("hdrkit", a.spatial_args.split()), ("hdrkit naive", ["--naive"])]:
             out = tmp / name.replace(" ", "_")
             run([exe, "stereo", "spatial", "--left", str(rig / "left"), "--right", str(rig / "right"),
                  "--response", str(rig / "response_true.csv"), "--disparity", "--out", str(out)] + extra)

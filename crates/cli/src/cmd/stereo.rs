@@ -164,8 +164,12 @@ pub struct SpatialArgs {
     #[arg(long, value_enum, default_value = "sad")]
     pub cost: CostArg,
     /// Square blocks of this size instead of the over-segmentation.
-    #[arg(long, value_name = "PIXELS")]
+    #[arg(long, value_name = "PIXELS", conflicts_with = "cell")]
     pub grid: Option<usize>,
+    /// Initial cell of the over-segmentation, pixels (the seed: 15). Smaller cells follow depth
+    /// edges more closely; larger ones match flat regions more robustly.
+    #[arg(long, value_name = "PIXELS")]
+    pub cell: Option<usize>,
     /// Match the views as recorded, without re-exposing the short one.
     #[arg(long)]
     pub no_reexpose: bool,
@@ -395,6 +399,12 @@ fn spatial(ctx: &Ctx, a: SpatialArgs) -> Result<()> {
     };
     if let Some(block) = a.grid {
         params.segmentation = Segmentation::Grid { block };
+    }
+    if let Some(cell) = a.cell {
+        params.segmentation = Segmentation::Oversegment(hdrkit_stereo::SegmentParams {
+            cell,
+            ..Default::default()
+        });
     }
     params.reexpose &= !a.no_reexpose;
     params.classify &= !a.no_classify;
