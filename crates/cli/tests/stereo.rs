@@ -308,3 +308,38 @@ fn temporal_mode_keeps_frame_count_and_refuses_a_broken_cycle() {
     let o = run(args(&bad, &[]));
     assert_fails(&o, &["--cycle"], Some(&bad));
 }
+
+#[test]
+fn single_images_take_their_own_time_from_the_list_beside_them() {
+    let tmp = tempfile::tempdir().unwrap();
+    // Alternating exposures: frame 0 is short, frame 1 long, in both folders.
+    let (rig, _) = capture(
+        tmp.path(),
+        "rig",
+        &[
+            "--mode",
+            "temporal",
+            "--times",
+            "1/150,1/37",
+            "--frames",
+            "2",
+        ],
+    );
+    let out = tmp.path().join("pair");
+    let j = ok_json(&hdrkit(
+        &[
+            "--json",
+            "stereo",
+            "spatial",
+            "--left",
+            s(&rig.join("left/frame_00001.png")),
+            "--right",
+            s(&rig.join("right/frame_00000.png")),
+            "--out",
+            s(&out),
+        ],
+        tmp.path(),
+    ));
+    assert_eq!(j["frames"], 1);
+    assert_eq!(files(&out.join("left")), ["frame_00000.exr"]);
+}

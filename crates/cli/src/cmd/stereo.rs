@@ -10,7 +10,7 @@ use hdrkit_stereo::spatial::{spatial_hdr, Segmentation, SpatialParams};
 use hdrkit_stereo::Cost;
 use hdrkit_video::{
     open_preview, open_sink, FrameFormat, FrameSequence, FramesSpec, HdrSink, PreviewSink,
-    RawVideoInfo, TimesSpec,
+    RawVideoInfo,
 };
 use serde_json::json;
 use std::path::{Path, PathBuf};
@@ -296,7 +296,10 @@ fn response_for(path: Option<&Path>, format: &FrameFormat) -> Result<Response> {
     }
 }
 
-/// A camera's frames: the times from `times` (a file or a list), else the folder's exposures.txt.
+/// A camera's frames (a folder, a pattern or one image) and their exposure times: from `times`
+/// (a list repeated over the frames, or a file: `file seconds` lines matched by file name, or
+/// one time per line in frame order), else from an exposures.txt beside the frames (matched by
+/// name), else from each frame's EXIF exposure time.
 fn open_camera(
     name: &str,
     frames: &str,
@@ -304,43 +307,54 @@ fn open_camera(
     cycle: Option<usize>,
 ) -> Result<FrameSequence> {
     let path = Path::new(frames);
-    let spec = FramesSpec::parse(frames);
-    let times = match times {
-        Some(t) if Path::new(t).is_file() => TimesSpec::File(t.into()),
-        Some(t) => TimesSpec::parse_cycle(t)?,
-        None => {
-            let list = if path.is_dir() {
-                path.join("exposures.txt")
+    let paths = if path.is_file() {
+        vec![path.to_path_buf()]
+    } else {
+        hdrkit_video::list_frames(&FramesSpec::parse(frames))?
+    };
+    let by_name = |list: &Path| -> Result<Vec<f64>> {
+        Ok(hdrkit_io::resolve_times(&paths, None, Some(list))?
+            .into_iter()
+            .map(|(_, t)| t)
+            .collect())
+    };
+    let times: Vec<f64> = match times {
+        Some(t) if Path::new(t).is_file() => {
+            let list = Path::new(t);
+            // `file seconds` lines are matched by name; bare times are taken in frame order.
+            if hdrkit_io::read_exposure_list(list).is_ok() {
+                by_name(list)?
             } else {
-                path.parent()
-                    .unwrap_or(Path::new("."))
-                    .join("exposures.txt")
-            };
-            if !list.is_file() {
-                bail!(
-                    "no exposure times for the {name} camera: pass --{name}-times (a file or a list such as 1/60), or put an exposures.txt beside its frames"
-                );
+                hdrkit_video::read_times_file(list)?
             }
-            TimesSpec::File(list)
+        }
+        Some(t) => {
+            let cycle = hdrkit_io::parse_times(t)?;
+            (0..paths.len()).map(|i| cycle[i % cycle.len()]).collect()
+        }
+        None => {
+            let dir = if path.is_dir() {
+                path
+            } else {
+                paths[0].parent().unwrap_or(Path::new("."))
+            };
+            let list = dir.join("exposures.txt");
+            if list.is_file() {
+                by_name(&list)?
+            } else {
+                hdrkit_io::resolve_times(&paths, None, None)
+                    .with_context(|| {
+                        format!(
+                            "no exposure times for the {name} camera: pass --{name}-times (a file or a list such as 1/60), put an exposures.txt beside its frames, or use frames with EXIF"
+                        )
+                    })?
+                    .into_iter()
+                    .map(|(_, t)| t)
+                    .collect()
+            }
         }
     };
-    if path.is_file() {
-        // One image: a sequence of one frame.
-        let t = match &times {
-            TimesSpec::File(f) => hdrkit_video::read_times_file(f)?,
-            TimesSpec::List(t) | TimesSpec::Cycle(t) => t.clone(),
-        };
-        let Some(&t0) = t.first() else {
-            bail!("no exposure time for {frames}");
-        };
-        return Ok(FrameSequence::new(
-            name,
-            vec![path.to_path_buf()],
-            vec![t0],
-            None,
-        )?);
-    }
-    Ok(FrameSequence::open(name, &spec, &times, cycle)?)
+    Ok(FrameSequence::new(name, paths, times, cycle)?)
 }
 
 /// A side-by-side preview frame: left | right, each metered on its own smoothed level.
