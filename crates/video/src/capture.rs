@@ -352,27 +352,15 @@ impl CaptureLog {
 
     /// Per frame, the spread of the start times over the cameras (latest minus earliest).
     pub fn start_spread(&self) -> Vec<f64> {
-        let n = self.frames.iter().map(Vec::len).min().unwrap_or(0);
-        (0..n)
-            .map(|i| {
-                let (lo, hi) = self
-                    .frames
-                    .iter()
-                    .fold((f64::INFINITY, f64::NEG_INFINITY), |a, f| {
-                        (a.0.min(f[i].start), a.1.max(f[i].start))
-                    });
-                hi - lo
-            })
-            .collect()
+        let starts: Vec<Vec<f64>> = (0..self.frames.len())
+            .map(|k| self.start_times(k))
+            .collect();
+        start_spread(&starts)
     }
 
     /// Mean time between consecutive frame starts of camera `k` (0 with fewer than 2 frames).
     pub fn mean_period(&self, k: usize) -> f64 {
-        let t = self.start_times(k);
-        if t.len() < 2 {
-            return 0.0;
-        }
-        (t[t.len() - 1] - t[0]) / (t.len() - 1) as f64
+        mean_period(&self.start_times(k))
     }
 }
 
@@ -421,6 +409,71 @@ fn grab_guarded<S: FrameSource>(src: &mut S, exposure: f64, index: u64) -> Resul
 /// camera every thread stops (in lockstep mode at the next frame) and the first error by camera
 /// order is returned.
 pub fn capture<S: FrameSource>(sources: &mut [S], config: &CaptureConfig) -> Result<CaptureLog> {
+    let kept: Vec<Mutex<Vec<CapturedFrame>>> =
+        (0..sources.len()).map(|_| Mutex::new(Vec::new())).collect();
+    capture_with(sources, config, &|k, f| {
+        kept[k]
+            .lock()
+            .map_err(|_| VideoError::Parameter("a capture sink panicked".into()))?
+            .push(f);
+        Ok(())
+    })?;
+    let frames = kept
+        .into_iter()
+        .map(|m| m.into_inner().unwrap_or_default())
+        .collect();
+    Ok(CaptureLog { frames })
+}
+
+/// The start times and exposures of a capture whose frames went to a sink.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CaptureTimes {
+    /// `starts[k][i]`: start of frame `i` of camera `k`, seconds on the common time base.
+    pub starts: Vec<Vec<f64>>,
+}
+
+impl CaptureTimes {
+    /// Per frame, the spread of the start times over the cameras (latest minus earliest).
+    pub fn start_spread(&self) -> Vec<f64> {
+        start_spread(&self.starts)
+    }
+
+    /// Mean time between consecutive frame starts of camera `k` (0 with fewer than 2 frames).
+    pub fn mean_period(&self, k: usize) -> f64 {
+        self.starts.get(k).map_or(0.0, |t| mean_period(t))
+    }
+}
+
+fn start_spread(starts: &[Vec<f64>]) -> Vec<f64> {
+    let n = starts.iter().map(Vec::len).min().unwrap_or(0);
+    (0..n)
+        .map(|i| {
+            let (lo, hi) = starts
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |a, t| {
+                    (a.0.min(t[i]), a.1.max(t[i]))
+                });
+            hi - lo
+        })
+        .collect()
+}
+
+fn mean_period(t: &[f64]) -> f64 {
+    if t.len() < 2 {
+        return 0.0;
+    }
+    (t[t.len() - 1] - t[0]) / (t.len() - 1) as f64
+}
+
+/// [`capture`] without keeping the frames: each is handed to `sink(camera index, frame)` on its
+/// camera's thread as soon as it is grabbed (write it to disk, encode it, process it), so a
+/// long capture needs memory for one frame per camera. A sink error stops the capture like a
+/// camera error does.
+pub fn capture_with<S: FrameSource>(
+    sources: &mut [S],
+    config: &CaptureConfig,
+    sink: &(dyn Fn(usize, CapturedFrame) -> Result<()> + Sync),
+) -> Result<CaptureTimes> {
     check_config(sources.len(), config)?;
     let n = sources.len();
     let barrier = Barrier::new(n);
@@ -428,14 +481,14 @@ pub fn capture<S: FrameSource>(sources: &mut [S], config: &CaptureConfig) -> Res
     let abort = AtomicBool::new(false);
     let frames = config.frames;
     let mode = config.mode;
-    let results: Vec<Result<Vec<CapturedFrame>>> = std::thread::scope(|scope| {
+    let results: Vec<Result<Vec<f64>>> = std::thread::scope(|scope| {
         let handles: Vec<_> = sources
             .iter_mut()
             .zip(&config.exposures)
             .enumerate()
             .map(|(k, (src, cycle))| {
                 let (barrier, ready, abort) = (&barrier, &ready, &abort);
-                scope.spawn(move || -> Result<Vec<CapturedFrame>> {
+                scope.spawn(move || -> Result<Vec<f64>> {
                     let mut out = Vec::with_capacity(frames.min(1 << 16) as usize);
                     let mut failure = None;
                     for i in 0..frames {
@@ -462,8 +515,11 @@ pub fn capture<S: FrameSource>(sources: &mut [S], config: &CaptureConfig) -> Res
                             continue;
                         }
                         let t = cycle[(i % cycle.len() as u64) as usize];
-                        match grab_guarded(src, t, i) {
-                            Ok(f) => out.push(f),
+                        match grab_guarded(src, t, i).and_then(|f| {
+                            let start = f.start;
+                            sink(k, f).map(|()| start)
+                        }) {
+                            Ok(start) => out.push(start),
                             Err(e) => {
                                 abort.store(true, Ordering::SeqCst);
                                 failure = Some(e);
@@ -502,5 +558,5 @@ pub fn capture<S: FrameSource>(sources: &mut [S], config: &CaptureConfig) -> Res
             message: "a camera stopped early".into(),
         });
     }
-    Ok(CaptureLog { frames: log })
+    Ok(CaptureTimes { starts: log })
 }

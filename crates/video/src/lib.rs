@@ -45,8 +45,8 @@ pub mod scene;
 pub mod sequence;
 
 pub use capture::{
-    capture, CaptureConfig, CaptureLog, CapturedFrame, FrameSource, SceneKind, SyncMode, Timing,
-    VirtualCamera,
+    capture, capture_with, CaptureConfig, CaptureLog, CaptureTimes, CapturedFrame, FrameSource,
+    SceneKind, SyncMode, Timing, VirtualCamera,
 };
 pub use error::{Result, VideoError};
 pub use preview::{open_preview, PngSequenceWriter, PreviewSink, PreviewWriter, FFMPEG_MISSING};

@@ -255,3 +255,30 @@ fn bad_configuration() {
     assert!(VirtualCamera::new(0, Camera::default(), scene.clone(), bad).is_err());
     assert!(cams[0].grab(0.0, 0).is_err());
 }
+
+#[test]
+fn streamed_capture_hands_every_frame_to_the_sink_with_the_same_times() {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    let scene = scene();
+    let kept = capture(&mut rig(&scene), &config(SyncMode::Lockstep)).unwrap();
+    let seen = [AtomicU64::new(0), AtomicU64::new(0)];
+    let times =
+        hdrkit_video::capture_with(&mut rig(&scene), &config(SyncMode::Lockstep), &|k, f| {
+            // Frames arrive in order on their camera's thread.
+            assert_eq!(f.index, seen[k].fetch_add(1, Ordering::SeqCst));
+            Ok(())
+        })
+        .unwrap();
+    assert!(seen.iter().all(|n| n.load(Ordering::SeqCst) == 200));
+    assert_eq!(times.starts, vec![kept.start_times(0), kept.start_times(1)]);
+    assert_eq!(times.start_spread(), kept.start_spread());
+    // A sink error stops the capture and is returned.
+    let err = hdrkit_video::capture_with(&mut rig(&scene), &config(SyncMode::Lockstep), &|_, f| {
+        if f.index == 5 {
+            Err(VideoError::Parameter("disk full".into()))
+        } else {
+            Ok(())
+        }
+    });
+    assert!(matches!(err, Err(VideoError::Parameter(m)) if m == "disk full"));
+}

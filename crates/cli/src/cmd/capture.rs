@@ -5,11 +5,11 @@ use crate::common::{read_radiance, say, CameraArgs, Ctx};
 use anyhow::{bail, Context, Result};
 use clap::{Args as ClapArgs, ValueEnum};
 use hdrkit_video::{
-    capture, CaptureConfig, CapturedFrame, LayeredScene, SyncMode, Timing, View, VirtualCamera,
+    capture_with, CaptureConfig, CapturedFrame, LayeredScene, SyncMode, Timing, View, VirtualCamera,
 };
 use serde_json::json;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 /// How the two cameras expose.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -133,20 +133,39 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
             Sync::Free => SyncMode::Free,
         },
     };
-    let log = capture(&mut rig, &config)?;
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("{}: cannot create folder", a.out.display()))?;
-    for (frames, view) in log.frames.iter().zip([View::Left, View::Right]) {
-        write_camera(&a.out, view, frames)?;
-        if a.truth {
-            write_truth(&a.out, &scene, view, frames)?;
+    let views = [View::Left, View::Right];
+    for v in views {
+        let dir = a.out.join(view_name(v));
+        std::fs::create_dir_all(&dir)
+            .with_context(|| format!("{}: cannot create folder", dir.display()))?;
+    }
+    if a.truth {
+        let dir = a.out.join("truth");
+        std::fs::create_dir_all(&dir)
+            .with_context(|| format!("{}: cannot create folder", dir.display()))?;
+    }
+    // Frames go to disk as they are grabbed, on their camera's thread: a long capture keeps one
+    // frame per camera in memory.
+    let exposures: [Mutex<Vec<f64>>; 2] = Default::default();
+    let times = capture_with(&mut rig, &config, &|k, f| {
+        write_frame(&a.out, views[k], &f, a.truth.then_some(&*scene))
+            .map_err(|e| hdrkit_video::VideoError::Parameter(format!("{e:#}")))?;
+        if let Ok(mut v) = exposures[k].lock() {
+            v.push(f.exposure);
         }
+        Ok(())
+    })?;
+    let exposures = exposures.map(|m| m.into_inner().unwrap_or_default());
+    for (k, v) in views.into_iter().enumerate() {
+        write_exposures(&a.out, v, &exposures[k])?;
     }
     hdrkit_io::write_atomic(&a.out.join("capture.csv"), |w| {
         writeln!(w, "camera,frame,start_s,exposure_s")?;
-        for (k, frames) in log.frames.iter().enumerate() {
-            for f in frames {
-                writeln!(w, "{k},{},{:.9},{:.9}", f.index, f.start, f.exposure)?;
+        for (k, starts) in times.starts.iter().enumerate() {
+            for (i, (start, t)) in starts.iter().zip(&exposures[k]).enumerate() {
+                writeln!(w, "{k},{i},{start:.9},{t:.9}")?;
             }
         }
         Ok(())
@@ -155,7 +174,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         &a.out.join("response_true.csv"),
         &camera.inverse_response(scene.channels())?,
     )?;
-    let spread = log.start_spread();
+    let spread = times.start_spread();
     let max_spread = spread.iter().copied().fold(0.0, f64::max);
     let tolerance = VirtualCamera::sync_tolerance(&timing(0), &timing(1));
     say(format!(
@@ -179,7 +198,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         "max_start_spread_s": max_spread,
         "last_start_spread_s": spread.last().copied().unwrap_or(0.0),
         "lockstep_tolerance_s": tolerance,
-        "mean_period_s": [log.mean_period(0), log.mean_period(1)],
+        "mean_period_s": [times.mean_period(0), times.mean_period(1)],
         "max_disparity_px": scene.max_disparity(),
     }));
     Ok(())
@@ -192,46 +211,44 @@ fn view_name(view: View) -> &'static str {
     }
 }
 
-/// One camera's frames and their exposures list.
-fn write_camera(out: &Path, view: View, frames: &[CapturedFrame]) -> Result<()> {
+/// One frame (and, with `truth`, what it saw: radiance and disparity at its exposure start).
+fn write_frame(
+    out: &Path,
+    view: View,
+    f: &CapturedFrame,
+    truth: Option<&LayeredScene>,
+) -> Result<()> {
     let dir = out.join(view_name(view));
-    std::fs::create_dir_all(&dir)
-        .with_context(|| format!("{}: cannot create folder", dir.display()))?;
-    let mut names = Vec::with_capacity(frames.len());
-    for f in frames {
-        let name = format!("frame_{:05}.png", f.index);
-        hdrkit_io::write_codes(&dir.join(&name), &f.codes)?;
-        names.push(name);
+    hdrkit_io::write_codes(&dir.join(frame_name(f.index)), &f.codes)?;
+    if let Some(scene) = truth {
+        let t = scene.render(view, f.start)?;
+        let stem = out
+            .join("truth")
+            .join(format!("{}_{:05}", view_name(view), f.index));
+        hdrkit_io::write_radiance(&stem.with_extension("exr"), &t.radiance)?;
+        let disparity = format!("{}_disparity.pfm", stem.display());
+        hdrkit_io::write_radiance(Path::new(&disparity), &t.disparity)?;
     }
+    Ok(())
+}
+
+fn frame_name(index: u64) -> String {
+    format!("frame_{index:05}.png")
+}
+
+/// A camera's exposures list (`file seconds`, ready for `hdrkit stereo`).
+fn write_exposures(out: &Path, view: View, exposures: &[f64]) -> Result<()> {
+    let dir = out.join(view_name(view));
     hdrkit_io::write_atomic(&dir.join("exposures.txt"), |w| {
         writeln!(
             w,
             "# hdrkit capture: {} camera, file seconds",
             view_name(view)
         )?;
-        for (n, f) in names.iter().zip(frames) {
-            writeln!(w, "{n} {}", f.exposure)?;
+        for (i, t) in exposures.iter().enumerate() {
+            writeln!(w, "{} {t}", frame_name(i as u64))?;
         }
         Ok(())
     })?;
-    Ok(())
-}
-
-/// The true radiance and disparity each frame saw, at its exposure start.
-fn write_truth(
-    out: &Path,
-    scene: &LayeredScene,
-    view: View,
-    frames: &[CapturedFrame],
-) -> Result<()> {
-    let dir = out.join("truth");
-    std::fs::create_dir_all(&dir)
-        .with_context(|| format!("{}: cannot create folder", dir.display()))?;
-    for f in frames {
-        let truth = scene.render(view, f.start)?;
-        let stem = format!("{}_{:05}", view_name(view), f.index);
-        hdrkit_io::write_radiance(&dir.join(format!("{stem}.exr")), &truth.radiance)?;
-        hdrkit_io::write_radiance(&dir.join(format!("{stem}_disparity.pfm")), &truth.disparity)?;
-    }
     Ok(())
 }
