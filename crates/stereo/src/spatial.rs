@@ -26,7 +26,6 @@ use crate::merge::HatMerge;
 use crate::regions::Regions;
 use crate::segment::{oversegment, SegmentParams};
 use hdrkit_core::{CodeData, CodeImage, Image, Radiance, Response, Weight};
-use rayon::prelude::*;
 
 /// How the current view is partitioned into regions.
 #[derive(Clone, Debug, PartialEq)]
@@ -283,44 +282,20 @@ fn prepare<'a>(
 }
 
 /// `lut` (built for `codes`' depth and channels, output reduced to 8 bits) applied to every
-/// value, rows in parallel with the channel loop inside (the shared table's `apply_u8` pays a
-/// modulo per value); `None` is the plain reduction to 8 bits, a copy for 8-bit codes.
+/// value; `None` is the plain reduction to 8 bits, a copy for 8-bit codes.
 fn to_u8(lut: Option<&CodeLut>, codes: &CodeImage) -> Result<Image<u8>> {
-    let (w, h, ch) = (codes.width(), codes.height(), codes.channels());
-    let plain;
-    let lut = match (lut, codes.data()) {
-        (None, CodeData::U8(v)) if codes.bits() == 8 => {
-            return Ok(Image::from_vec(w, h, ch, v.clone())?);
-        }
-        (None, _) => {
-            plain = CodeLut::identity(codes.bits(), ch)?.to_u8();
-            &plain
-        }
-        (Some(l), _) => l,
-    };
-    fn map<T: Copy + Into<u16> + Sync>(
-        lut: &CodeLut,
-        v: &[T],
-        row_len: usize,
-        ch: usize,
-    ) -> Vec<u8> {
-        let mut out = vec![0u8; v.len()];
-        out.par_chunks_mut(row_len)
-            .zip(v.par_chunks(row_len))
-            .for_each(|(o, i)| {
-                for (o, i) in o.chunks_exact_mut(ch).zip(i.chunks_exact(ch)) {
-                    for (c, (o, &z)) in o.iter_mut().zip(i).enumerate() {
-                        *o = lut.get(z.into(), c) as u8;
-                    }
-                }
-            });
-        out
+    match (lut, codes.data()) {
+        (None, CodeData::U8(v)) if codes.bits() == 8 => Ok(Image::from_vec(
+            codes.width(),
+            codes.height(),
+            codes.channels(),
+            v.clone(),
+        )?),
+        (None, _) => CodeLut::identity(codes.bits(), codes.channels())?
+            .to_u8()
+            .apply_u8(codes),
+        (Some(l), _) => l.apply_u8(codes),
     }
-    let out = match codes.data() {
-        CodeData::U8(v) => map(lut, v, w * ch, ch),
-        CodeData::U16(v) => map(lut, v, w * ch, ch),
-    };
-    Ok(Image::from_vec(w, h, ch, out)?)
 }
 
 struct Enhanced {
