@@ -129,7 +129,19 @@ impl CodeLut {
         Ok(CodeImage::new(w, h, ch, codes.bits(), data)?)
     }
 
+    /// True when every code maps to itself (8-bit codes at their own time, reduced to 8 bits).
+    pub fn is_identity(&self) -> bool {
+        self.bits_in == 8
+            && self.out_max == 255
+            && self
+                .table
+                .iter()
+                .enumerate()
+                .all(|(i, &v)| v as usize == i / self.channels.max(1))
+    }
+
     /// Applies the table and stores the result as 8-bit values (use after [`CodeLut::to_u8`]).
+    /// The identity on 8-bit codes is a copy.
     pub fn apply_u8(&self, codes: &CodeImage) -> Result<Image<u8>> {
         self.check(codes)?;
         if self.out_max > 255 {
@@ -139,6 +151,7 @@ impl CodeLut {
             )));
         }
         let data = match codes.data() {
+            CodeData::U8(v) if self.is_identity() => v.clone(),
             CodeData::U8(v) => self.map(v, |z| z as u8),
             CodeData::U16(v) => self.map(v, |z| z as u8),
         };
@@ -155,10 +168,29 @@ impl CodeLut {
         I: Copy + Into<u16> + Sync,
         O: Send + Default + Clone,
     {
-        let ch = self.channels;
         let mut result = vec![O::default(); input.len()];
-        // Chunks of whole pixels so the channel index is the position modulo `ch`.
-        let chunk = ch * 4096;
+        // The common channel counts get a loop the compiler unrolls.
+        match self.channels {
+            1 => self.map_pixels::<I, O, 1>(input, &mut result, &out),
+            3 => self.map_pixels::<I, O, 3>(input, &mut result, &out),
+            4 => self.map_pixels::<I, O, 4>(input, &mut result, &out),
+            _ => self.map_pixels::<I, O, 0>(input, &mut result, &out),
+        }
+        result
+    }
+
+    /// Pixel by pixel in parallel chunks, channel loop inside; `C = 0` means `self.channels`.
+    fn map_pixels<I, O, const C: usize>(
+        &self,
+        input: &[I],
+        result: &mut [O],
+        out: &(impl Fn(u16) -> O + Sync),
+    ) where
+        I: Copy + Into<u16> + Sync,
+        O: Send,
+    {
+        let ch = if C == 0 { self.channels } else { C };
+        let chunk = ch * 8192;
         result
             .par_chunks_mut(chunk)
             .zip(input.par_chunks(chunk))
@@ -169,7 +201,6 @@ impl CodeLut {
                     }
                 }
             });
-        result
     }
 }
 
@@ -229,5 +260,26 @@ mod tests {
         assert!(lut.apply(&rgb).is_err(), "depth and channels are checked");
         let id = CodeLut::identity(8, 3).unwrap();
         assert_eq!(id.apply(&rgb).unwrap(), rgb);
+    }
+
+    #[test]
+    fn every_channel_count_maps_per_pixel_and_the_8_bit_identity_is_a_copy() {
+        let r = Response::linear(12, 1).unwrap();
+        for ch in [1usize, 2, 3, 4, 5] {
+            let data: Vec<u16> = (0..64 * ch as u32)
+                .map(|i| (i * 977 % 4096) as u16)
+                .collect();
+            let img = CodeImage::new(8, 8, ch, 12, CodeData::U16(data.clone())).unwrap();
+            let lut = CodeLut::reexpose(&r, 12, ch, 1.0, 3.0).unwrap().to_u8();
+            let out = lut.apply_u8(&img).unwrap();
+            for (k, (&o, &z)) in out.data().iter().zip(&data).enumerate() {
+                assert_eq!(o as u16, lut.get(z, k % ch), "{ch} channels, value {k}");
+            }
+        }
+        let id = CodeLut::identity(8, 3).unwrap();
+        assert!(id.is_identity() && id.to_u8().is_identity());
+        assert!(!CodeLut::identity(12, 3).unwrap().to_u8().is_identity());
+        let rgb = CodeImage::from_u8(1, 1, 3, vec![1, 2, 3]).unwrap();
+        assert_eq!(id.apply_u8(&rgb).unwrap().data(), &[1, 2, 3]);
     }
 }

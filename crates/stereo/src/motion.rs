@@ -232,11 +232,11 @@ pub struct Aligner {
     t_f: f64,
     t_g: f64,
     /// `f` to 8 bits at its own time (classification's current image).
-    f_cur: Table8,
+    f_cur: CodeLut,
     /// `f` re-exposed to `t_g`, 8 bits (classification's prediction).
-    f_pred: Table8,
+    f_pred: CodeLut,
     /// `g` as matched: re-exposed to `t_f` when it is the shorter one, else as it is; 8 bits.
-    g_match: Table8,
+    g_match: CodeLut,
     /// `f` re-exposed to `t_g` at full depth (own data).
     own: CodeLut,
 }
@@ -282,9 +282,9 @@ impl Aligner {
             channels,
             t_f,
             t_g,
-            f_cur: Table8::new(&CodeLut::identity(bits, channels)?, channels),
-            f_pred: Table8::new(&own, channels),
-            g_match: Table8::new(&g_match, channels),
+            f_cur: CodeLut::identity(bits, channels)?.to_u8(),
+            f_pred: own.to_u8(),
+            g_match: g_match.to_u8(),
             own,
         })
     }
@@ -298,9 +298,9 @@ impl Aligner {
     pub fn align(&self, f: &CodeImage, g: &CodeImage) -> Result<Aligned> {
         self.check(f, "reference frame")?;
         self.check(g, "other frame")?;
-        let f_cur = self.f_cur.apply(f)?;
-        let f_pred = self.f_pred.apply(f)?;
-        let g_match = self.g_match.apply(g)?;
+        let f_cur = self.f_cur.apply_u8(f)?;
+        let f_pred = self.f_pred.apply_u8(f)?;
+        let g_match = self.g_match.apply_u8(g)?;
         self.align_views(
             &Views {
                 f,
@@ -577,111 +577,6 @@ impl Aligner {
     pub fn t_g(&self) -> f64 {
         self.t_g
     }
-}
-
-/// An 8-bit matching table flattened from a [`CodeLut`], applied pixel by pixel with the
-/// channel loop inside (no per-value channel arithmetic).
-#[derive(Clone, Debug)]
-pub(crate) struct Table8 {
-    bits: u8,
-    channels: usize,
-    /// `[z * channels + c]`.
-    table: Vec<u8>,
-    /// Every code maps to itself (8-bit codes at their own time): applying is a copy.
-    identity: bool,
-}
-
-impl Table8 {
-    /// `lut` reduced to 8 bits ([`CodeLut::to_u8`]) and flattened.
-    pub(crate) fn new(lut: &CodeLut, channels: usize) -> Table8 {
-        let small = lut.to_u8();
-        let levels = 1usize << lut.bits_in();
-        let table: Vec<u8> = (0..levels)
-            .flat_map(|z| (0..channels).map(move |c| (z, c)))
-            .map(|(z, c)| small.get(z as u16, c) as u8)
-            .collect();
-        let identity = levels <= 256
-            && table
-                .iter()
-                .enumerate()
-                .all(|(i, &v)| v as usize == i / channels.max(1));
-        Table8 {
-            bits: lut.bits_in(),
-            channels,
-            table,
-            identity,
-        }
-    }
-
-    /// The 8-bit matching image of `codes`.
-    pub(crate) fn apply(&self, codes: &CodeImage) -> Result<Image<u8>> {
-        if codes.bits() != self.bits || codes.channels() != self.channels {
-            return Err(StereoError::Mismatch(format!(
-                "table for {}-bit codes with {} channels applied to {}-bit codes with {} channels",
-                self.bits,
-                self.channels,
-                codes.bits(),
-                codes.channels()
-            )));
-        }
-        if let (true, CodeData::U8(v)) = (self.identity, codes.data()) {
-            return Ok(Image::from_vec(
-                codes.width(),
-                codes.height(),
-                self.channels,
-                v.clone(),
-            )?);
-        }
-        let mut out = vec![0u8; codes.data().len()];
-        match codes.data() {
-            CodeData::U8(v) => self.run(v, &mut out),
-            CodeData::U16(v) => self.run(v, &mut out),
-        }
-        Ok(Image::from_vec(
-            codes.width(),
-            codes.height(),
-            self.channels,
-            out,
-        )?)
-    }
-
-    fn run<T: Copy + Into<u16> + Sync>(&self, input: &[T], out: &mut [u8]) {
-        match self.channels {
-            1 => map_pixels::<T, 1>(&self.table, input, out),
-            3 => map_pixels::<T, 3>(&self.table, input, out),
-            4 => map_pixels::<T, 4>(&self.table, input, out),
-            ch => {
-                let chunk = ch * 8192;
-                out.par_chunks_mut(chunk)
-                    .zip(input.par_chunks(chunk))
-                    .for_each(|(o, i)| {
-                        for (op, ip) in o.chunks_exact_mut(ch).zip(i.chunks_exact(ch)) {
-                            for (c, (o, &z)) in op.iter_mut().zip(ip).enumerate() {
-                                *o = self.table[z.into() as usize * ch + c];
-                            }
-                        }
-                    })
-            }
-        }
-    }
-}
-
-/// Table lookup of interleaved values with `C` channels, in parallel chunks of whole pixels.
-fn map_pixels<T: Copy + Into<u16> + Sync, const C: usize>(
-    table: &[u8],
-    input: &[T],
-    out: &mut [u8],
-) {
-    let chunk = C * 8192;
-    out.par_chunks_mut(chunk)
-        .zip(input.par_chunks(chunk))
-        .for_each(|(o, i)| {
-            for (op, ip) in o.chunks_exact_mut(C).zip(i.chunks_exact(C)) {
-                for c in 0..C {
-                    op[c] = table[ip[c].into() as usize * C + c];
-                }
-            }
-        });
 }
 
 /// The 8-bit images an alignment reads, with the frames they came from.
@@ -975,29 +870,6 @@ mod tests {
         assert_eq!(a.frame.code(0, 0), g.code(0, 0));
         let own = CodeLut::reexpose(&r, 8, 1, t_f, t_g).unwrap();
         assert_eq!(a.frame.code(20, 0), own.get(f.code(20, 0), 0));
-    }
-
-    #[test]
-    fn the_flat_tables_equal_the_shared_lookup() {
-        let r = Response::linear(12, 1).unwrap();
-        for ch in [1usize, 2, 3] {
-            let data: Vec<u16> = (0..64 * ch as u32)
-                .map(|i| (i * 977 % 4096) as u16)
-                .collect();
-            let img = CodeImage::new(8, 8, ch, 12, CodeData::U16(data)).unwrap();
-            let lut = CodeLut::reexpose(&r, 12, ch, 1.0, 3.0).unwrap();
-            let flat = Table8::new(&lut, ch).apply(&img).unwrap();
-            assert_eq!(flat, lut.to_u8().apply_u8(&img).unwrap(), "{ch} channels");
-        }
-        let rgb = CodeImage::from_u8(1, 1, 3, vec![1, 2, 3]).unwrap();
-        let id8 = Table8::new(&CodeLut::identity(8, 3).unwrap(), 3);
-        assert!(id8.identity);
-        assert_eq!(id8.apply(&rgb).unwrap().data(), &[1, 2, 3]);
-        let lut = CodeLut::identity(12, 3).unwrap();
-        assert!(
-            Table8::new(&lut, 3).apply(&rgb).is_err(),
-            "depth is checked"
-        );
     }
 
     #[test]

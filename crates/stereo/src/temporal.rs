@@ -15,7 +15,7 @@
 use crate::error::{Result, StereoError};
 use crate::lut::CodeLut;
 use crate::merge::HatMerge;
-use crate::motion::{Aligned, Aligner, MotionParams, MotionReport, Table8, Views};
+use crate::motion::{Aligned, Aligner, MotionParams, MotionReport, Views};
 use crate::regions::Regions;
 use hdrkit_core::{CodeImage, Image, Radiance, Response, Weight};
 use std::collections::VecDeque;
@@ -276,7 +276,7 @@ struct Setup {
     bits: u8,
     channels: usize,
     /// `[i * n + j]`: 8-bit matching table from cycle time i to cycle time j (identity on i = i).
-    views: Vec<Table8>,
+    views: Vec<CodeLut>,
     /// `[i * n + j]`: aligns frames at time j to references at time i (`None` on i = j).
     aligners: Vec<Option<Aligner>>,
     /// `[p]`: the merge of a window starting at cycle position p (times in window order).
@@ -318,13 +318,10 @@ impl Engine {
             for j in 0..n {
                 let (ti, tj) = (self.cycle[i], self.cycle[j]);
                 if i == j {
-                    views.push(Table8::new(&CodeLut::identity(bits, ch)?, ch));
+                    views.push(CodeLut::identity(bits, ch)?.to_u8());
                     aligners.push(None);
                 } else {
-                    views.push(Table8::new(
-                        &CodeLut::reexpose(&self.response, bits, ch, ti, tj)?,
-                        ch,
-                    ));
+                    views.push(CodeLut::reexpose(&self.response, bits, ch, ti, tj)?.to_u8());
                     aligners.push(Some(Aligner::with_regions(
                         regions.clone(),
                         &self.response,
@@ -396,7 +393,7 @@ impl Engine {
     ) -> Result<&'a Image<u8>> {
         let cell = &slot.views[to];
         if cell.get().is_none() {
-            let img = s.views[from * self.cycle.len() + to].apply(frame)?;
+            let img = s.views[from * self.cycle.len() + to].apply_u8(frame)?;
             // Only this thread fills the cache; a value already there is the same image.
             let _ = cell.set(img);
         }
