@@ -41,13 +41,14 @@ pub use error::{Result, StereoError};
 pub use fetch::{class_code, fetch, Fetched};
 pub use idp::{propagate, Propagation};
 pub use lut::CodeLut;
-pub use matching::{match_regions, match_regions_coarse_to_fine, Cost, Match, Search};
+pub use matching::{cost_at, match_regions, match_regions_coarse_to_fine, Cost, Match, Search};
 pub use merge::HatMerge;
 pub use motion::{align, Aligned, Aligner, MotionField, MotionParams, MotionReport};
 pub use regions::{Regions, Run};
 pub use segment::{oversegment, SegmentParams};
 pub use spatial::{
-    spatial_hdr, Segmentation, SpatialHdr, SpatialParams, SpatialReport, View, ViewReport,
+    spatial_hdr, Consensus, Segmentation, SpatialHdr, SpatialParams, SpatialReport, View,
+    ViewReport,
 };
 pub use study::{pair_study, PairStudy, Series};
 pub use temporal::{temporal_hdr, TemporalFrame, TemporalParams, TemporalReport, TemporalStream};

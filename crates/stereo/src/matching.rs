@@ -298,6 +298,21 @@ fn sad_bounded(
     Some((sad as f64 / values) as f32)
 }
 
+/// The cost of region `s` of `current` against `other` at one offset (the measure
+/// [`match_regions`] minimises), or `None` when less than half the region overlaps the other
+/// image.
+pub fn cost_at(
+    regions: &Regions,
+    s: usize,
+    current: &Image<u8>,
+    other: &Image<u8>,
+    (dx, dy): (i32, i32),
+    cost: Cost,
+) -> Option<f32> {
+    let need = regions.size(s).div_ceil(2);
+    region_cost(regions, s, current, other, dx, dy, cost, need)
+}
+
 /// The cost of region `s` at offset (dx, dy), or `None` when fewer than `need` pixels overlap.
 #[allow(clippy::too_many_arguments)]
 fn region_cost(

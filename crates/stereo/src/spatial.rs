@@ -8,8 +8,9 @@
 //! 2. regions: square blocks or an over-segmentation (§3.4.4) of the current view, the short
 //!    view re-exposed to the long time so its soon-to-clip areas have no edges;
 //! 3. classes (§3.4.3) from the current view and its re-exposure to the other's time;
-//! 4. R₃ matched by winner-takes-all SAD/NCC (Eq. 3.5), R₂ filled by iterative disparity
-//!    propagation (Eq. 3.7) — or, without it, matched like R₃;
+//! 4. R₃ matched by winner-takes-all SAD/NCC (Eq. 3.5), then (ours) a neighbour consensus
+//!    ([`Consensus`]) that settles ambiguous matches on their neighbours' offset; R₂ filled by
+//!    iterative disparity propagation (Eq. 3.7) — or, without it, matched like R₃;
 //! 5. fetch from the other view ([`fetch`]) and merge with the hat weight (Eq. 3.8).
 //!
 //! Disparity convention: a scene point with disparity d ≥ 0 at left column x is at right column
@@ -21,11 +22,12 @@ use crate::error::{Result, StereoError};
 use crate::fetch::{fetch, Fetched};
 use crate::idp::propagate;
 use crate::lut::CodeLut;
-use crate::matching::{match_regions, match_regions_coarse_to_fine, Cost, Search};
+use crate::matching::{cost_at, match_regions, match_regions_coarse_to_fine, Cost, Match, Search};
 use crate::merge::HatMerge;
 use crate::regions::Regions;
 use crate::segment::{oversegment, SegmentParams};
 use hdrkit_core::{CodeData, CodeImage, Image, Radiance, Response, Weight};
+use rayon::prelude::*;
 
 /// How the current view is partitioned into regions.
 #[derive(Clone, Debug, PartialEq)]
@@ -63,6 +65,10 @@ pub struct SpatialParams {
     /// Fill regions clipped in the current view by iterative disparity propagation (Eq. 3.7);
     /// without it they are matched like the others. Default true.
     pub propagate: bool,
+    /// Neighbour consensus after matching (ours, not the seed's): a matched region whose
+    /// neighbours' median offset costs it little more than its own best takes that offset.
+    /// Default on; `None` keeps the winner-takes-all offsets.
+    pub consensus: Option<Consensus>,
     /// Largest horizontal disparity searched, pixels (the seed: 50).
     pub max_disparity: u32,
     /// Vertical tolerance ±pixels (the seed: 2).
@@ -82,10 +88,33 @@ impl Default for SpatialParams {
             reexpose: true,
             classify: true,
             propagate: true,
+            consensus: Some(Consensus::default()),
             max_disparity: 50,
             vertical: 2,
             clip: ClipRule::default(),
             weight: Weight::Hat,
+        }
+    }
+}
+
+/// The neighbour consensus of [`SpatialParams::consensus`]. Winner-takes-all picks, in weak or
+/// repetitive texture, an offset that beats the true one by noise; the true one is usually what
+/// the region's neighbours found. On the virtual rig (1024×768) it lowers the matched pixels'
+/// disparity error from 0.39 to 0.30 px (docs/RESULTS.md).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Consensus {
+    /// The median offset is taken when its cost is at most `(1 + tolerance)` times the region's
+    /// best plus half a code value. Default 0.1.
+    pub tolerance: f32,
+    /// Passes over all regions (each sees the previous pass's offsets). Default 2.
+    pub passes: usize,
+}
+
+impl Default for Consensus {
+    fn default() -> Self {
+        Consensus {
+            tolerance: 0.1,
+            passes: 2,
         }
     }
 }
@@ -101,6 +130,7 @@ impl SpatialParams {
             reexpose: false,
             classify: false,
             propagate: false,
+            consensus: None,
             ..SpatialParams::default()
         }
     }
@@ -298,6 +328,43 @@ fn to_u8(lut: Option<&CodeLut>, codes: &CodeImage) -> Result<Image<u8>> {
     }
 }
 
+/// One pass of the neighbour consensus: every matched region compares its offset with the
+/// median of its matched neighbours' (from before the pass) and takes it when that costs at most
+/// `(1 + tolerance)` times its own best plus half a code value.
+fn consensus_pass(
+    regions: &Regions,
+    adjacency: &[Vec<u32>],
+    matches: &mut [Option<Match>],
+    images: (&Image<u8>, &Image<u8>),
+    cost: Cost,
+    tolerance: f32,
+) {
+    let before = matches.to_vec();
+    matches.par_iter_mut().enumerate().for_each(|(s, m)| {
+        let Some(own) = *m else { return };
+        let neighbours = || adjacency[s].iter().filter_map(|&n| before[n as usize]);
+        let (mut dx, mut dy): (Vec<i32>, Vec<i32>) = neighbours().map(|m| (m.dx, m.dy)).unzip();
+        if dx.len() < 2 {
+            return;
+        }
+        dx.sort_unstable();
+        dy.sort_unstable();
+        let median = (dx[dx.len() / 2], dy[dy.len() / 2]);
+        if median == (own.dx, own.dy) {
+            return;
+        }
+        if let Some(c) = cost_at(regions, s, images.0, images.1, median, cost) {
+            if c <= own.cost * (1.0 + tolerance) + 0.5 {
+                *m = Some(Match {
+                    dx: median.0,
+                    dy: median.1,
+                    cost: c,
+                });
+            }
+        }
+    });
+}
+
 struct Enhanced {
     radiance: Radiance,
     fetched: Fetched,
@@ -372,7 +439,20 @@ fn enhance(
     } else {
         match_regions
     };
-    let matches = matcher(&regions, m_cur, m_oth, &search, params.cost, Some(&select))?;
+    let mut matches = matcher(&regions, m_cur, m_oth, &search, params.cost, Some(&select))?;
+    let adjacency = regions.adjacency();
+    if let Some(c) = params.consensus {
+        for _ in 0..c.passes {
+            consensus_pass(
+                &regions,
+                &adjacency,
+                &mut matches,
+                (m_cur, m_oth),
+                params.cost,
+                c.tolerance,
+            );
+        }
+    }
     let mut report = ViewReport {
         regions: n,
         ..ViewReport::default()
@@ -395,7 +475,7 @@ fn enhance(
             .zip(&valid)
             .map(|((&s, &c), v)| (c == RegionClass::ClippedHere || s) && v.is_none())
             .collect();
-        let p = propagate(&regions.adjacency(), &valid, &fill)?;
+        let p = propagate(&adjacency, &valid, &fill)?;
         report.idp_iterations = p.iterations;
         report.unfilled = p.unfilled.len();
         p.rounded()

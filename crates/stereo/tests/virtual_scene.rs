@@ -138,6 +138,13 @@ fn spatial_mode_beats_the_naive_matcher_and_idp_helps_clipped_regions() {
     let case = spatial_case(&textures);
     let full = run(&case, &SpatialParams::default());
     let naive = run(&case, &SpatialParams::naive());
+    let no_consensus = run(
+        &case,
+        &SpatialParams {
+            consensus: None,
+            ..SpatialParams::default()
+        },
+    );
     let no_idp = run(
         &case,
         &SpatialParams {
@@ -155,6 +162,18 @@ fn spatial_mode_beats_the_naive_matcher_and_idp_helps_clipped_regions() {
         let class = |c: u8| move |i: usize| classes.data()[i] == c;
         let matchable = disparity_error(d_full, t, class(3));
         let matchable_naive = disparity_error(d_naive, t, class(3));
+        let matchable_wta = disparity_error(view(&no_consensus, k).1, t, class(3));
+        assert!(
+            matchable.0 < matchable_wta.0,
+            "{name}: the neighbour consensus lowers the matched error: {:.2} vs {:.2} px",
+            matchable.0,
+            matchable_wta.0
+        );
+        eprintln!(
+            "{name}: matchable without the consensus {:.2} px, {:.1}% within 1 px",
+            matchable_wta.0,
+            100.0 * matchable_wta.1
+        );
         let clipped = disparity_error(d_full, t, class(2));
         let clipped_no_idp = disparity_error(d_no_idp, t, class(2));
         let clipped_naive = disparity_error(d_naive, t, class(2));

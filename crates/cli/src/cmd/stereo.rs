@@ -179,6 +179,9 @@ pub struct SpatialArgs {
     /// Do not propagate disparities into regions clipped in the current view.
     #[arg(long)]
     pub no_idp: bool,
+    /// Keep the winner-takes-all offsets (no neighbour consensus afterwards).
+    #[arg(long)]
+    pub no_consensus: bool,
     /// Search every offset at full resolution (slower) instead of coarse to fine.
     #[arg(long)]
     pub exhaustive: bool,
@@ -423,6 +426,9 @@ fn spatial(ctx: &Ctx, a: SpatialArgs) -> Result<()> {
     params.reexpose &= !a.no_reexpose;
     params.classify &= !a.no_classify;
     params.propagate &= !a.no_idp;
+    if a.no_consensus {
+        params.consensus = None;
+    }
     params.coarse_to_fine &= !a.exhaustive;
     params.max_disparity = a.max_disparity;
     params.vertical = a.vertical;
