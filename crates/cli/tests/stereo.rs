@@ -19,6 +19,29 @@ fn capture(dir: &Path, name: &str, extra: &[&str]) -> (PathBuf, serde_json::Valu
     (out, json)
 }
 
+/// `hdrkit [--json] stereo MODE --left L --right R --out OUT EXTRA…` in `dir`.
+fn stereo(
+    dir: &Path,
+    mode: &str,
+    (left, right): (&Path, &Path),
+    out: &Path,
+    extra: &[&str],
+) -> std::process::Output {
+    let mut args = vec![
+        "--json",
+        "stereo",
+        mode,
+        "--left",
+        s(left),
+        "--right",
+        s(right),
+        "--out",
+        s(out),
+    ];
+    args.extend_from_slice(extra);
+    hdrkit(&args, dir)
+}
+
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
@@ -78,26 +101,23 @@ fn spatial_mode_keeps_frame_count_and_order() {
         ],
     );
     let out = tmp.path().join("hdr");
-    let o = hdrkit(
+    let (left, right) = (rig.join("left"), rig.join("right"));
+    let views = (left.as_path(), right.as_path());
+    let response = rig.join("response_true.csv");
+    let preview = tmp.path().join("preview");
+    let j = ok_json(&stereo(
+        tmp.path(),
+        "spatial",
+        views,
+        &out,
         &[
-            "--json",
-            "stereo",
-            "spatial",
-            "--left",
-            s(&rig.join("left")),
-            "--right",
-            s(&rig.join("right")),
             "--response",
-            s(&rig.join("response_true.csv")),
+            s(&response),
             "--disparity",
             "--preview",
-            s(&tmp.path().join("preview")),
-            "--out",
-            s(&out),
+            s(&preview),
         ],
-        tmp.path(),
-    );
-    let j = ok_json(&o);
+    ));
     assert_eq!(j["frames"], 3);
     for view in ["left", "right"] {
         assert_eq!(
@@ -113,20 +133,7 @@ fn spatial_mode_keeps_frame_count_and_order() {
     assert_eq!(files(&tmp.path().join("preview")).len(), 3);
     // Raw video output, read back.
     let raw = tmp.path().join("raw");
-    let o = hdrkit(
-        &[
-            "stereo",
-            "spatial",
-            "--left",
-            s(&rig.join("left")),
-            "--right",
-            s(&rig.join("right")),
-            "--raw",
-            "--out",
-            s(&raw),
-        ],
-        tmp.path(),
-    );
+    let o = stereo(tmp.path(), "spatial", views, &raw, &["--raw"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let info = ok_json(&hdrkit(
         &["--json", "video", "info", s(&raw.join("right.hkrv"))],
@@ -207,21 +214,7 @@ fn bad_stereo_input_is_refused_and_nothing_is_written() {
     big.extend_from_slice(&spatial);
     let (other, _) = capture(tmp.path(), "big", &big);
     let out = tmp.path().join("hdr");
-    let run = |left: &Path, right: &Path| {
-        hdrkit(
-            &[
-                "stereo",
-                "spatial",
-                "--left",
-                s(left),
-                "--right",
-                s(right),
-                "--out",
-                s(&out),
-            ],
-            tmp.path(),
-        )
-    };
+    let run = |left: &Path, right: &Path| stereo(tmp.path(), "spatial", (left, right), &out, &[]);
     // Views of different sizes.
     let o = run(&rig.join("left"), &other.join("right"));
     assert_fails(&o, &["views differ", "96x64", "128x64"], Some(&out));
@@ -259,28 +252,9 @@ fn temporal_mode_keeps_frame_count_and_refuses_a_broken_cycle() {
         ],
     );
     let out = tmp.path().join("hdr");
-    let args = |out: &Path, extra: &[&'static str]| -> Vec<String> {
-        let mut v: Vec<String> = ["stereo", "temporal", "--left"]
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
-        v.push(s(&rig.join("left")).into());
-        v.push("--right".into());
-        v.push(s(&rig.join("right")).into());
-        v.push("--out".into());
-        v.push(s(out).into());
-        v.extend(extra.iter().map(|s| s.to_string()));
-        v
-    };
-    let run = |v: Vec<String>| {
-        hdrkit(
-            &v.iter().map(String::as_str).collect::<Vec<_>>(),
-            tmp.path(),
-        )
-    };
-    let mut v = args(&out, &["--raw"]);
-    v.insert(0, "--json".into());
-    let j = ok_json(&run(v));
+    let views = (rig.join("left"), rig.join("right"));
+    let views = (views.0.as_path(), views.1.as_path());
+    let j = ok_json(&stereo(tmp.path(), "temporal", views, &out, &["--raw"]));
     assert_eq!(j["frames"], 5, "5 frames in, 5 HDR frames out per camera");
     assert_eq!(j["cycle"], serde_json::json!([2, 2]));
     let info = ok_json(&hdrkit(
@@ -303,9 +277,9 @@ fn temporal_mode_keeps_frame_count_and_refuses_a_broken_cycle() {
         .collect();
     std::fs::write(&list, broken.join("\n")).unwrap();
     let bad = tmp.path().join("bad");
-    let o = run(args(&bad, &["--cycle", "2"]));
+    let o = stereo(tmp.path(), "temporal", views, &bad, &["--cycle", "2"]);
     assert_fails(&o, &["frame 3"], Some(&bad));
-    let o = run(args(&bad, &[]));
+    let o = stereo(tmp.path(), "temporal", views, &bad, &[]);
     assert_fails(&o, &["--cycle"], Some(&bad));
 }
 
@@ -326,20 +300,11 @@ fn single_images_take_their_own_time_from_the_list_beside_them() {
         ],
     );
     let out = tmp.path().join("pair");
-    let j = ok_json(&hdrkit(
-        &[
-            "--json",
-            "stereo",
-            "spatial",
-            "--left",
-            s(&rig.join("left/frame_00001.png")),
-            "--right",
-            s(&rig.join("right/frame_00000.png")),
-            "--out",
-            s(&out),
-        ],
-        tmp.path(),
-    ));
+    let (left, right) = (
+        rig.join("left/frame_00001.png"),
+        rig.join("right/frame_00000.png"),
+    );
+    let j = ok_json(&stereo(tmp.path(), "spatial", (&left, &right), &out, &[]));
     assert_eq!(j["frames"], 1);
     assert_eq!(files(&out.join("left")), ["frame_00000.exr"]);
 }

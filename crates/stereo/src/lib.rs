@@ -5,14 +5,14 @@
 //! - [`CodeLut`]: re-exposure of codes to another exposure time through a linear or non-linear
 //!   response (§3.3, Eq. 3.2–3.3), and the 8-bit images the matchers compare.
 //! - [`Regions`]: a partition into blocks or segments, as runs of pixels, with adjacency.
-//! - [`classify`]: the three region classes of §3.4.3.
+//! - [`classify()`]: the three region classes of §3.4.3.
 //! - [`match_regions`]: winner-takes-all offset search with SAD (Eq. 3.4/3.6) or NCC.
 //! - [`HatMerge`]: the hat-weighted merge of aligned frames (§3.6, Eq. 3.8–3.9).
 //!
 //! The spatial mode (§3.4) on top of them:
 //! - [`oversegment`]: edge-preserving over-segmentation (§3.4.4).
 //! - [`propagate`]: iterative disparity propagation into clipped regions (Eq. 3.7).
-//! - [`fetch`]: the other view aligned to the current one, with disparity and class maps.
+//! - [`fetch()`]: the other view aligned to the current one, with disparity and class maps.
 //! - [`spatial_hdr`]: the whole spatial mode, both views of a short/long stereo pair to HDR.
 //!
 //! The temporal mode (§2.1, §3.5):
