@@ -170,25 +170,41 @@ pub fn read_response_for(
     stack: &ExposureStack,
     resample: bool,
 ) -> Result<hdrkit_core::Response> {
+    let fix = format!(
+        "pass --bits if the images hold {}-bit codes, or --resample-response to interpolate the curve to {} bits",
+        "{}",
+        stack.bits()
+    );
+    read_response_checked(path, stack.bits(), stack.channels(), resample, &fix)
+}
+
+/// Reads a response file for images of `bits`-bit codes with `channels` channels, refusing
+/// another bit depth (unless `resample`) or channel count. `fix` says what the user can do about
+/// a depth mismatch; a `{}` in it stands for the response's depth.
+pub fn read_response_checked(
+    path: &Path,
+    bits: u8,
+    channels: usize,
+    resample: bool,
+    fix: &str,
+) -> Result<hdrkit_core::Response> {
     let r = hdrkit_io::read_response(path)?;
-    if r.bits() != stack.bits() && !resample {
+    if r.bits() != bits && !resample {
         anyhow::bail!(
-            "{}: a {}-bit response ({} rows) for {}-bit images; pass --bits if the images hold {}-bit codes, \
-             or --resample-response to interpolate the curve to {} bits",
+            "{}: a {}-bit response ({} rows) for {}-bit images; {}",
             path.display(),
             r.bits(),
             r.levels(),
-            stack.bits(),
-            r.bits(),
-            stack.bits()
+            bits,
+            fix.replace("{}", &r.bits().to_string())
         );
     }
-    if r.channels() != 1 && r.channels() != stack.channels() {
+    if r.channels() != 1 && r.channels() != channels {
         anyhow::bail!(
             "{}: a {}-channel response for {}-channel images",
             path.display(),
             r.channels(),
-            stack.channels()
+            channels
         );
     }
     Ok(r)

@@ -218,6 +218,37 @@ fn bad_stereo_input_is_refused_and_nothing_is_written() {
     // Views of different sizes.
     let o = run(&rig.join("left"), &other.join("right"));
     assert_fails(&o, &["views differ", "96x64", "128x64"], Some(&out));
+    // A response of another bit depth.
+    let deep = tmp.path().join("deep.csv");
+    let o = hdrkit(
+        &[
+            "simulate",
+            "--scene",
+            "window",
+            "--bits",
+            "12",
+            "--frames",
+            "2",
+            "--out",
+            s(&tmp.path().join("sim12")),
+        ],
+        tmp.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    std::fs::copy(tmp.path().join("sim12/response_true.csv"), &deep).unwrap();
+    let (left, right) = (rig.join("left"), rig.join("right"));
+    let o = stereo(
+        tmp.path(),
+        "spatial",
+        (&left, &right),
+        &out,
+        &["--response", s(&deep)],
+    );
+    assert_fails(
+        &o,
+        &["deep.csv", "12-bit response", "8-bit images"],
+        Some(&out),
+    );
     // A missing frame.
     std::fs::remove_file(other.join("left/frame_00001.png")).unwrap();
     let o = run(&other.join("left"), &other.join("right"));

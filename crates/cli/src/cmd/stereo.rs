@@ -280,21 +280,16 @@ impl StereoIo {
     }
 }
 
-/// The response in `path`, checked against the frames' channels, or a linear one.
+/// The response in `path`, checked against the frames' depth and channels, or a linear one.
 fn response_for(path: Option<&Path>, format: &FrameFormat) -> Result<Response> {
     match path {
-        Some(p) => {
-            let r = hdrkit_io::read_response(p)?;
-            if r.channels() != 1 && r.channels() != format.channels {
-                bail!(
-                    "{}: a {}-channel response for {}-channel frames",
-                    p.display(),
-                    r.channels(),
-                    format.channels
-                );
-            }
-            Ok(r)
-        }
+        Some(p) => crate::common::read_response_checked(
+            p,
+            format.bits,
+            format.channels,
+            false,
+            "recover the response from frames of this camera (hdrkit calibrate)",
+        ),
         None => Ok(Response::linear(format.bits, format.channels)?),
     }
 }
@@ -639,7 +634,7 @@ fn pairs(ctx: &Ctx, a: PairsArgs) -> Result<()> {
     use hdrkit_stereo::{pair_study, study::merge_series, PairStudy, Series};
     let load = |name: &str, frames: &str, times: Option<&str>| -> Result<Vec<(CodeImage, f64)>> {
         let seq = open_camera(name, frames, times, None)?;
-        seq.check_frames()?;
+        // Loading checks that every frame has the first one's format.
         let mut v = seq.frames().collect::<std::result::Result<Vec<_>, _>>()?;
         v.sort_by(|x, y| x.1.total_cmp(&y.1));
         Ok(v)
