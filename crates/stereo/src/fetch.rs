@@ -80,10 +80,15 @@ pub fn fetch(
             current.bits()
         )));
     }
-    // The table must be for these codes (bits and channels); checked on one pixel, as the
-    // re-exposure itself is looked up only where a pixel keeps its own data.
-    let probe = CodeImage::new(1, 1, ch, current.bits(), CodeData::U16(vec![0; ch]))?;
-    to_other.apply(&probe)?;
+    // The table must be for these codes: it is looked up only where a pixel keeps its own data.
+    if to_other.bits_in() != current.bits() || to_other.channels() != ch {
+        return Err(StereoError::Mismatch(format!(
+            "re-exposure table for {}-bit codes with {} channels, views of {}-bit codes with {ch}",
+            to_other.bits_in(),
+            to_other.channels(),
+            current.bits()
+        )));
+    }
     // Per region: Some(offset) to fetch, None to keep the re-exposed current data.
     let plan: Vec<Option<(i32, i32)>> = classes
         .iter()

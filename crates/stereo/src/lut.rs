@@ -94,6 +94,11 @@ impl CodeLut {
         self.bits_in
     }
 
+    /// Channels the table serves.
+    pub fn channels(&self) -> usize {
+        self.channels
+    }
+
     /// Largest output code.
     pub fn out_max(&self) -> u16 {
         self.out_max
