@@ -207,6 +207,9 @@ mod tests {
         let e = fetch(&r, &[Matchable; 3], &[(0, 0); 3], &cur, &small, &lut).unwrap_err();
         assert!(e.to_string().contains("5x1") && e.to_string().contains("6x1"));
         assert!(fetch(&r, &[Matchable; 2], &[(0, 0); 3], &cur, &oth, &lut).is_err());
+        let rgb_table = CodeLut::identity(8, 3).unwrap();
+        let e = fetch(&r, &[Matchable; 3], &[(0, 0); 3], &cur, &oth, &rgb_table).unwrap_err();
+        assert!(e.to_string().contains("3 channels"), "{e}");
         assert!(fetch(&r, &[Matchable; 3], &[(0, 0); 3], &cur, &oth, &lut.to_u8()).is_ok());
     }
 }
