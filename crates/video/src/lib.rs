@@ -56,6 +56,6 @@ pub use rawvideo::{
 pub use sampling::{sampling_ratio, sampling_ratio_with_switch};
 pub use scene::{Layer, LayeredScene, Mapping, Shape, View, ViewTruth};
 pub use sequence::{
-    list_frames, open_sink, read_times_file, ExrSequenceWriter, FrameFormat, FrameSequence,
-    FramesSpec, HdrSink, RawVideoSink, TimesSpec,
+    list_frames, list_frames_with, open_sink, read_times_file, ExrSequenceWriter, FrameFormat,
+    FrameSequence, FramesSpec, HdrSink, RawVideoSink, TimesSpec,
 };

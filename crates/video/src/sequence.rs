@@ -23,6 +23,9 @@ use crate::rawvideo::{RawVideoInfo, RawVideoWriter};
 /// Image file extensions a folder listing takes (what `hdrkit_io::read_codes` reads).
 pub const FRAME_EXTENSIONS: [&str; 5] = ["png", "tif", "tiff", "jpg", "jpeg"];
 
+/// Radiance file extensions of an HDR sequence folder (what `hdrkit_io::read_radiance` reads).
+pub const RADIANCE_EXTENSIONS: [&str; 6] = ["exr", "hdr", "pfm", "pic", "tif", "tiff"];
+
 /// Where a camera's frames are.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum FramesSpec {
@@ -227,6 +230,12 @@ fn dir_entries(dir: &Path) -> Result<Vec<(String, PathBuf)>> {
 /// Lists the frames of `spec` in frame order; checks that the numbering has no gap and no
 /// duplicate. In a folder where no file has a number, files are taken in name order.
 pub fn list_frames(spec: &FramesSpec) -> Result<Vec<PathBuf>> {
+    list_frames_with(spec, &FRAME_EXTENSIONS)
+}
+
+/// [`list_frames`] for files with other extensions (lower case, without the dot) in a folder,
+/// e.g. [`RADIANCE_EXTENSIONS`] for an HDR sequence; a pattern names its files itself.
+pub fn list_frames_with(spec: &FramesSpec, extensions: &[&str]) -> Result<Vec<PathBuf>> {
     let what = spec.describe();
     // (number, name, path)
     let mut found: Vec<(Option<u64>, String, PathBuf)> = Vec::new();
@@ -241,7 +250,7 @@ pub fn list_frames(spec: &FramesSpec) -> Result<Vec<PathBuf>> {
                     .and_then(OsStr::to_str)
                     .map(str::to_ascii_lowercase)
                     .unwrap_or_default();
-                if FRAME_EXTENSIONS.contains(&ext.as_str()) {
+                if extensions.contains(&ext.as_str()) {
                     let stem = Path::new(&name)
                         .file_stem()
                         .and_then(OsStr::to_str)

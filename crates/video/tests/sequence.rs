@@ -366,3 +366,32 @@ fn hdr_sinks_round_trip() {
     assert!(sink.finish().is_err());
     assert!(!short.exists());
 }
+
+#[test]
+fn hdr_sequence_folders_list_in_frame_number_order() {
+    use hdrkit_video::sequence::RADIANCE_EXTENSIONS;
+    let tmp = tempfile::tempdir().unwrap();
+    for n in [
+        "hdr_10.exr",
+        "hdr_9.exr",
+        "hdr_8.pfm",
+        "notes.txt",
+        "hdr_11.png",
+    ] {
+        write_text(&tmp.path().join(n), "");
+    }
+    let spec = FramesSpec::Folder(tmp.path().to_path_buf());
+    let names: Vec<String> = hdrkit_video::list_frames_with(&spec, &RADIANCE_EXTENSIONS)
+        .unwrap()
+        .iter()
+        .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(
+        names,
+        ["hdr_8.pfm", "hdr_9.exr", "hdr_10.exr"],
+        "not name order, no PNG"
+    );
+    std::fs::remove_file(tmp.path().join("hdr_9.exr")).unwrap();
+    let e = hdrkit_video::list_frames_with(&spec, &RADIANCE_EXTENSIONS).unwrap_err();
+    assert!(e.to_string().contains('9'), "{e}");
+}

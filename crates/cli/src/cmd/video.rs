@@ -115,21 +115,11 @@ impl HdrSource {
     /// Opens a .hkrv file or a folder of .exr/.hdr/.pfm files.
     pub fn open(path: &Path) -> Result<HdrSource> {
         if path.is_dir() {
-            let mut files: Vec<PathBuf> = std::fs::read_dir(path)
-                .with_context(|| format!("{}: cannot list folder", path.display()))?
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|p| {
-                    let ext = crate::common::extension(p);
-                    ["exr", "hdr", "pfm"].contains(&ext.as_str())
-                })
-                .collect();
-            files.sort();
-            if files.is_empty() {
-                bail!(
-                    "{}: no .exr, .hdr or .pfm frames in the folder",
-                    path.display()
-                );
-            }
+            // In frame-number order (frame_9 before frame_10), gaps refused.
+            let files = hdrkit_video::list_frames_with(
+                &hdrkit_video::FramesSpec::Folder(path.to_path_buf()),
+                &hdrkit_video::sequence::RADIANCE_EXTENSIONS,
+            )?;
             return Ok(HdrSource::Files(files, 0));
         }
         let reader = RawVideoReader::open(path)?;
