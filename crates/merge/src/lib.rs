@@ -18,6 +18,7 @@ mod fallback;
 mod fastexp;
 mod lut;
 mod mertens;
+mod method;
 mod noise;
 pub mod robertson;
 mod rows;
@@ -26,5 +27,6 @@ pub use debevec::{merge_debevec, merge_debevec_masked, MergeParams, MergeReport}
 pub use error::{MergeError, Result};
 pub use fallback::clipping_mask;
 pub use mertens::{fuse_mertens, fuse_mertens_images, mertens_weights, MertensParams};
+pub use method::{merge, MergeMethod, Merged};
 pub use noise::{merge_noise_optimal, NoiseMerge, NoiseMergeParams, NoiseModel, NoiseSource};
 pub use robertson::{merge_robertson, merge_robertson_masked, RobertsonMergeParams};
