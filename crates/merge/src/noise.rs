@@ -22,13 +22,20 @@ use hdrkit_core::{ExposureStack, Image, Radiance, Response, Weight};
 use rayon::prelude::*;
 
 /// Noise of one exposure, in the response's units v of relative exposure (f⁻¹(mid code) = 1):
-/// `Var(v) = shot·v + read²`, quantisation added from the response.
+/// `Var(v) = shot·v + read² + model_error²·v²`, quantisation added from the response.
+///
+/// The last term is what a physical sensor model leaves out on real cameras: the response's own
+/// error (worst in the toe and shoulder, where few samples fix it), in-camera tone and colour
+/// processing, JPEG compression. It grows with the signal like a gain error, so without it the
+/// merge trusts the brightest unclipped codes far more than their real accuracy warrants.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NoiseModel {
     /// Shot-noise factor: variance per unit of v (1 / electrons per unit of v).
     pub shot: f64,
     /// Read-noise standard deviation, in units of v.
     pub read: f64,
+    /// Relative standard deviation ε of the model error (0 for an ideal sensor).
+    pub model_error: f64,
 }
 
 /// Where the noise model comes from.
@@ -81,6 +88,23 @@ struct NoiseTables {
     lin: Vec<Vec<f32>>,
     /// Quantisation variance of each code through the response; negative = unusable code.
     quant: Vec<Vec<f32>>,
+    /// Taper of each code's weight: 1 inside the code range, falling smoothly to 0 towards the
+    /// clipped top code and towards the lowest code with a positive f⁻¹.
+    taper: Vec<Vec<f32>>,
+}
+
+/// Width of the weight taper at each end of the code range, as a fraction of the range: about
+/// 13 codes at 8 bits. Without it a frame's weight drops from its largest value to 0 from one
+/// code to the next where it clips, and neighbouring pixels whose estimates come from different
+/// frames (each with its own response and processing error) show as speckle and bands along the
+/// clip contour; the taper blends the frames over a few codes instead (the estimate stays
+/// unbiased: every frame's estimate is, only their mix changes).
+pub const TAPER: f64 = 0.05;
+
+/// Smooth step 0 → 1 over `u ∈ [0, 1]` (C¹, zero slope at both ends).
+fn smoothstep(u: f64) -> f64 {
+    let u = u.clamp(0.0, 1.0);
+    u * u * (3.0 - 2.0 * u)
 }
 
 impl NoiseTables {
@@ -91,7 +115,19 @@ impl NoiseTables {
         let levels = stack.levels();
         let mut lin = Vec::new();
         let mut quant = Vec::new();
+        let mut taper = Vec::new();
+        let width = TAPER * (levels - 1) as f64;
         for t in r.tables() {
+            let first = t.iter().position(|&v| v > 0.0).unwrap_or(levels - 1) as f64;
+            let top = (levels - 1) as f64;
+            taper.push(
+                (0..levels)
+                    .map(|z| {
+                        let z = z as f64;
+                        (smoothstep((z - first) / width) * smoothstep((top - z) / width)) as f32
+                    })
+                    .collect(),
+            );
             lin.push(t.iter().map(|&v| v as f32).collect());
             quant.push(
                 (0..levels)
@@ -106,7 +142,12 @@ impl NoiseTables {
                     .collect(),
             );
         }
-        Ok(NoiseTables { levels, lin, quant })
+        Ok(NoiseTables {
+            levels,
+            lin,
+            quant,
+            taper,
+        })
     }
 }
 
@@ -128,7 +169,14 @@ pub fn merge_noise_optimal(
         merge_debevec_masked(stack, response, &first, masks, &hdrkit_core::no_progress)?;
     let model = match params.noise {
         NoiseSource::Given(m) => m,
-        NoiseSource::Fit => fit_noise_model(stack, &tables, &estimate, masks),
+        NoiseSource::Fit => {
+            let sensor = fit_noise_model(stack, &tables, &estimate, masks);
+            let (first, _, _) = weighted_pass(stack, &tables, &estimate, sensor, masks);
+            NoiseModel {
+                model_error: fit_model_error(stack, &tables, &first, sensor, masks),
+                ..sensor
+            }
+        }
     };
     let mut variance = Image::<f32>::new(stack.width(), stack.height(), stack.channels());
     let passes = params.passes.max(1);
@@ -159,6 +207,7 @@ fn weighted_pass(
     let row_len = w * ch;
     let times: Vec<f32> = stack.times().iter().map(|&t| t as f32).collect();
     let (shot, read2) = (model.shot as f32, (model.read * model.read) as f32);
+    let eps2 = (model.model_error * model.model_error) as f32;
     let fallback = Fallback::new(stack, &t.lin);
     let mut out = Image::<f32>::new(w, stack.height(), ch);
     let mut var = Image::<f32>::new(w, stack.height(), ch);
@@ -168,22 +217,23 @@ fn weighted_pass(
         .zip(var.data_mut().par_chunks_mut(row_len))
         .enumerate()
         .map_init(
-            || vec![[0f32; 2]; row_len],
+            || vec![[0f32; 3]; row_len],
             |acc, (y, (out_row, var_row))| {
-                acc.fill([0.0, 0.0]);
+                acc.fill([0.0; 3]);
                 let est = estimate.row(y);
                 for (j, frame) in stack.frames().iter().enumerate() {
                     let mask = masks.map(|m| m[j].row(y));
-                    let args = (est, times[j], shot, read2, mask);
+                    let args = (est, times[j], [shot, read2, eps2], mask);
                     match row(&frame.image, y) {
                         RowRef::U8(r) => accumulate(r, ch, t, args, acc),
                         RowRef::U16(r) => accumulate(r, ch, t, args, acc),
                     }
                 }
-                for ((o, v), &[n, d]) in out_row.iter_mut().zip(var_row.iter_mut()).zip(acc.iter())
+                for ((o, v), &[n, d, c]) in
+                    out_row.iter_mut().zip(var_row.iter_mut()).zip(acc.iter())
                 {
                     *o = n / d.max(f32::MIN_POSITIVE);
-                    *v = if d > 0.0 { 1.0 / d } else { f32::INFINITY };
+                    *v = if d > 0.0 { c / (d * d) } else { f32::INFINITY };
                 }
                 fallback.apply(out_row, |k| acc[k][1] > 0.0, ch, y)
             },
@@ -197,17 +247,19 @@ fn weighted_pass(
     (out, var, report)
 }
 
-type PassArgs<'a> = (&'a [f32], f32, f32, f32, Option<&'a [u8]>);
+type PassArgs<'a> = (&'a [f32], f32, [f32; 3], Option<&'a [u8]>);
 
-/// Adds one frame's row: `acc += [w·X, w]` with `w = t²/σ²(x̂·t, z)` and `X = f⁻¹(z)/t`.
+/// Adds one frame's row: `acc += [w·X, w, τ·w]` with `w = τ(z)·t²/σ²(x̂·t, z)`, `X = f⁻¹(z)/t`
+/// and the taper τ; the estimate is `Σ w X / Σ w` and its variance `Σ τ w / (Σ w)²`
+/// (`Σ w² Var(X)` with `Var(X) = σ²/t²`).
 fn accumulate<T: Code>(
     codes: &[T],
     ch: usize,
     t: &NoiseTables,
     args: PassArgs<'_>,
-    acc: &mut [[f32; 2]],
+    acc: &mut [[f32; 3]],
 ) {
-    let (est, time, shot, read2, mask) = args;
+    let (est, time, [shot, read2, eps2], mask) = args;
     for (k, ((&z, a), &x)) in codes.iter().zip(acc.iter_mut()).zip(est).enumerate() {
         let c = k % ch;
         let z = z.index();
@@ -215,12 +267,18 @@ fn accumulate<T: Code>(
         if q < 0.0 || mask.is_some_and(|m| m[k / ch] == 0) {
             continue;
         }
+        let tau = t.taper[c][z];
+        if tau <= 0.0 {
+            continue;
+        }
         let v = t.lin[c][z];
+        let p = (x * time).max(0.0);
         // A tiny relative floor keeps noise-free (synthetic) data finite.
-        let var = (shot * (x * time).max(0.0) + read2 + q).max(1e-12 * v * v + f32::MIN_POSITIVE);
-        let wgt = time * time / var;
+        let var = (shot * p + read2 + eps2 * p * p + q).max(1e-12 * v * v + f32::MIN_POSITIVE);
+        let wgt = tau * time * time / var;
         a[0] += wgt * (v / time);
         a[1] += wgt;
+        a[2] += tau * wgt;
     }
 }
 
@@ -272,6 +330,7 @@ fn fit_noise_model(
         return NoiseModel {
             shot: 0.0,
             read: 0.0,
+            model_error: 0.0,
         };
     }
     let (lo, hi) = samples.iter().fold((f64::INFINITY, 0.0f64), |(l, h), s| {
@@ -294,38 +353,185 @@ fn fit_noise_model(
         let q = b.iter().map(|s| s.2).sum::<f64>() / b.len() as f64;
         pts.push((v, (med - q).max(0.0), b.len() as f64));
     }
-    let fit = |use_shot: bool, use_read: bool| -> (f64, f64) {
-        // Weighted least squares of var = a·v + b on the chosen terms.
-        let (mut svv, mut sv, mut s1, mut syv, mut sy) = (0.0, 0.0, 0.0, 0.0, 0.0);
-        for &(v, y, n) in &pts {
-            // Relative weighting: each bin's variance is known to a relative precision.
-            let wgt = n / (y.max(1e-30) * y.max(1e-30));
-            svv += wgt * v * v;
-            sv += wgt * v;
-            s1 += wgt;
-            syv += wgt * y * v;
-            sy += wgt * y;
-        }
-        match (use_shot, use_read) {
-            (true, true) => {
-                let det = svv * s1 - sv * sv;
-                if det.abs() < 1e-300 {
-                    return (0.0, 0.0);
+    // Weighted least squares of var = a·v + b over every subset of the two terms; the best fit
+    // with non-negative coefficients wins (a small exact NNLS). The model-error term is not fitted
+    // here: residuals against a first estimate carry that estimate's own error, which also grows
+    // like v², so it is fitted afterwards with leave-one-out residuals ([`fit_model_error`]).
+    // Relative weighting: each bin's variance is known to a relative precision.
+    let rows: Vec<([f64; 3], f64, f64)> = pts
+        .iter()
+        .map(|&(v, y, n)| ([v, 1.0, 0.0], y, n / (y.max(1e-30) * y.max(1e-30))))
+        .collect();
+    let mut best: Option<([f64; 3], f64)> = None;
+    for mask in 1u32..4 {
+        let idx: Vec<usize> = (0..2).filter(|k| mask & (1 << k) != 0).collect();
+        let m = idx.len();
+        let mut ata = [[0.0f64; 3]; 3];
+        let mut atb = [0.0f64; 3];
+        for (x, y, w) in &rows {
+            for i in 0..m {
+                atb[i] += w * x[idx[i]] * y;
+                for j in 0..m {
+                    ata[i][j] += w * x[idx[i]] * x[idx[j]];
                 }
-                ((syv * s1 - sy * sv) / det, (svv * sy - sv * syv) / det)
             }
-            (true, false) => (if svv > 0.0 { syv / svv } else { 0.0 }, 0.0),
-            _ => (0.0, if s1 > 0.0 { sy / s1 } else { 0.0 }),
         }
-    };
-    let (mut a, mut b) = fit(true, true);
-    if a < 0.0 {
-        (a, b) = fit(false, true);
-    } else if b < 0.0 {
-        (a, b) = fit(true, false);
+        let Some(sol) = solve_small(&ata, &atb, m) else {
+            continue;
+        };
+        if sol[..m].iter().any(|&c| c < 0.0) {
+            continue;
+        }
+        let mut coef = [0.0f64; 3];
+        for i in 0..m {
+            coef[idx[i]] = sol[i];
+        }
+        let cost: f64 = rows
+            .iter()
+            .map(|(x, y, w)| {
+                let r = coef[0] * x[0] + coef[1] * x[1] + coef[2] * x[2] - y;
+                w * r * r
+            })
+            .sum();
+        if best.is_none_or(|b| cost < b.1) {
+            best = Some((coef, cost));
+        }
     }
+    let [a, b, _] = best.map_or([0.0; 3], |b| b.0);
     NoiseModel {
-        shot: a.max(0.0),
-        read: b.max(0.0).sqrt(),
+        shot: a,
+        read: b.sqrt(),
+        model_error: 0.0,
     }
+}
+
+/// Fits the model-error term ε of [`NoiseModel`] to leave-one-out residuals: for a subsample of
+/// values and every frame j that sees one usably, the frame's code is compared with what the
+/// *other* frames predict for it (their inverse-variance average under the sensor model, at the
+/// estimate `estimate`), `r = v_j − t_j·x̂₋ⱼ`, whose variance is `σ²_j + t_j²·Var(x̂₋ⱼ)` under the
+/// sensor model alone. ε is the smallest value for which the median of `r² / (that variance +
+/// ε²·p²·(1 + 1/(m − 1)))` (p the predicted signal, m the frames seeing the value) reaches the
+/// median of a χ²₁ variable, 0.4549; 0 when the sensor model already explains the residuals.
+/// The median makes it robust to outliers (motion, a few bad codes).
+fn fit_model_error(
+    stack: &ExposureStack,
+    t: &NoiseTables,
+    estimate: &Radiance,
+    model: NoiseModel,
+    masks: Option<&[Image<u8>]>,
+) -> f64 {
+    let (w, h, ch) = (stack.width(), stack.height(), stack.channels());
+    let n = stack.len();
+    let step = ((w * h * ch * n) as f64 / 300_000.0).sqrt().ceil().max(1.0) as usize;
+    let (shot, read2) = (model.shot, model.read * model.read);
+    // (r², variance under the sensor model, ε² coefficient) per sample.
+    let mut samples: Vec<(f64, f64, f64)> = Vec::new();
+    let mut per_frame: Vec<(f64, f64, f64, f64, f64)> = Vec::with_capacity(n); // (w, X, τ, v, σ²)
+    for y in (0..h).step_by(step) {
+        for x in (0..w).step_by(step) {
+            let p = y * w + x;
+            for c in 0..ch {
+                let xh = estimate.data()[p * ch + c] as f64;
+                if !(xh.is_finite() && xh > 0.0) {
+                    continue;
+                }
+                per_frame.clear();
+                let (mut sa, mut sb, mut sc) = (0.0, 0.0, 0.0);
+                for (j, f) in stack.frames().iter().enumerate() {
+                    if masks.is_some_and(|m| m[j].data()[p] == 0) {
+                        continue;
+                    }
+                    let z = f.image.code(p, c) as usize;
+                    let (q, tau) = (t.quant[c][z] as f64, t.taper[c][z] as f64);
+                    if q < 0.0 || tau <= 0.0 {
+                        continue;
+                    }
+                    let time = f.time;
+                    let v = t.lin[c][z] as f64;
+                    let var = (shot * xh * time + read2 + q).max(1e-12 * v * v + f64::MIN_POSITIVE);
+                    let wt = tau * time * time / var;
+                    sa += wt * v / time;
+                    sb += wt;
+                    sc += tau * wt;
+                    per_frame.push((wt, v / time, tau, v, var));
+                }
+                let m = per_frame.len();
+                if m < 2 {
+                    continue;
+                }
+                for &(wt, xj, tau, v, var) in &per_frame {
+                    let time = v / xj.max(f64::MIN_POSITIVE);
+                    let (a1, b1, c1) = (sa - wt * xj, sb - wt, sc - tau * wt);
+                    if b1 <= 1e-12 * sb || tau < 0.5 {
+                        continue;
+                    }
+                    let x_other = a1 / b1;
+                    let var_other = c1 / (b1 * b1);
+                    let pred = x_other * time;
+                    let r = v - pred;
+                    let base = var + time * time * var_other;
+                    samples.push((r * r, base, pred * pred * (1.0 + 1.0 / (m - 1) as f64)));
+                }
+            }
+        }
+    }
+    if samples.len() < 100 {
+        return 0.0;
+    }
+    let median_ratio = |eps2: f64, buf: &mut Vec<f64>| {
+        buf.clear();
+        buf.extend(samples.iter().map(|&(r2, b, s)| r2 / (b + eps2 * s)));
+        let mid = buf.len() / 2;
+        *buf.select_nth_unstable_by(mid, f64::total_cmp).1
+    };
+    const CHI2_MEDIAN: f64 = 0.4549;
+    let mut buf = Vec::with_capacity(samples.len());
+    if median_ratio(0.0, &mut buf) <= CHI2_MEDIAN {
+        return 0.0;
+    }
+    // Bisection on log ε over 1e-5 .. 1.
+    let (mut lo, mut hi) = (-5.0f64, 0.0f64);
+    if median_ratio(1.0, &mut buf) > CHI2_MEDIAN {
+        return 1.0;
+    }
+    for _ in 0..40 {
+        let mid = 0.5 * (lo + hi);
+        let e = 10f64.powf(mid);
+        if median_ratio(e * e, &mut buf) > CHI2_MEDIAN {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    10f64.powf(hi)
+}
+
+/// Solves the leading `m × m` block of `a·x = b` (m ≤ 3) by Gaussian elimination with partial
+/// pivoting; `None` when it is singular.
+fn solve_small(a: &[[f64; 3]; 3], b: &[f64; 3], m: usize) -> Option<[f64; 3]> {
+    let mut a = *a;
+    let mut b = *b;
+    let scale = (0..m).map(|i| a[i][i].abs()).fold(0.0f64, f64::max);
+    for col in 0..m {
+        let piv = (col..m).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
+        if a[piv][col].abs() <= 1e-12 * scale || a[piv][col] == 0.0 {
+            return None;
+        }
+        a.swap(col, piv);
+        b.swap(col, piv);
+        let pivot_row = a[col];
+        for r in col + 1..m {
+            let f = a[r][col] / pivot_row[col];
+            for (x, p) in a[r][col..m].iter_mut().zip(&pivot_row[col..m]) {
+                *x -= f * p;
+            }
+            b[r] -= f * b[col];
+        }
+    }
+    let mut x = [0.0f64; 3];
+    for i in (0..m).rev() {
+        let s: f64 = (i + 1..m).map(|k| a[i][k] * x[k]).sum();
+        x[i] = (b[i] - s) / a[i][i];
+    }
+    Some(x)
 }
