@@ -41,6 +41,21 @@ pub enum Curve {
     /// about 1e-15). A positive `c_0` is an exposure floor: exposures below `p(0)/p(1)` give code
     /// 0. Gives a ground truth of known polynomial order.
     Polynomial(Vec<f64>),
+    /// A sigmoid in log exposure — the shape of film's characteristic curve and of many camera
+    /// tone curves, with a long toe and a long shoulder: `S(x) = x^c / (x^c + x_m^c)` with
+    /// `x_m = 2^(−centre)`, normalised `y = S(x)/S(1)`. `contrast` c > 0 is the slope in log
+    /// exposure (`dS/d ln x = c/4` at the centre); `centre` is how many stops below saturation the
+    /// curve's midpoint lies (≥ 0). Small c gives toes and shoulders spanning many stops.
+    Sigmoid {
+        /// Slope c in log exposure.
+        contrast: f64,
+        /// Stops below saturation of the midpoint.
+        centre: f64,
+    },
+    /// A logarithmic sensor (log-encoding video cameras, logarithmic HDR pixels): linear near
+    /// black, logarithmic above, `y = ln(1 + a·x)/ln(1 + a)` with `a = 2^stops − 1`, so the
+    /// code range spans about `stops` stops of exposure (> 0).
+    Log(f64),
 }
 
 impl Default for Curve {
@@ -52,7 +67,8 @@ impl Default for Curve {
 
 impl Curve {
     /// Parses `linear`, `gamma` (2.2), `gamma:<γ>`, `srgb`, `filmic` (contrast 1.6),
-    /// `filmic:<contrast>` or `poly:<c0>,<c1>,…` (an inverse-response polynomial,
+    /// `filmic:<contrast>`, `sigmoid:<contrast>,<centre stops>` ([`Curve::Sigmoid`]),
+    /// `log:<stops>` ([`Curve::Log`]) or `poly:<c0>,<c1>,…` (an inverse-response polynomial,
     /// [`Curve::Polynomial`]), case-insensitively. Tables are built with [`Curve::Table`] from a
     /// response read elsewhere (this crate does no file I/O).
     pub fn parse(spec: &str) -> Result<Curve> {
@@ -72,6 +88,14 @@ impl Curve {
             ("gamma", Some(a)) => Curve::Gamma(number(a)?),
             ("filmic", None) => Curve::Filmic(FILMIC_DEFAULT_CONTRAST),
             ("filmic", Some(a)) => Curve::Filmic(number(a)?),
+            ("sigmoid", Some(a)) => match a.split_once(',') {
+                Some((c, m)) => Curve::Sigmoid {
+                    contrast: number(c.trim())?,
+                    centre: number(m.trim())?,
+                },
+                None => return Err(SimError::UnknownCurve(spec.to_string())),
+            },
+            ("log", Some(a)) => Curve::Log(number(a)?),
             ("poly" | "polynomial", Some(a)) => Curve::Polynomial(
                 a.split(',')
                     .map(|v| number(v.trim()))
@@ -91,6 +115,8 @@ impl Curve {
             Curve::Srgb => "srgb".into(),
             Curve::Filmic(c) => format!("filmic:{c}"),
             Curve::Table(_) => "table".into(),
+            Curve::Sigmoid { contrast, centre } => format!("sigmoid:{contrast},{centre}"),
+            Curve::Log(stops) => format!("log:{stops}"),
             Curve::Polynomial(c) => format!(
                 "poly:{}",
                 c.iter()
@@ -170,6 +196,29 @@ impl Curve {
                 Prepared::Table(tables)
             }
             Curve::Polynomial(c) => Prepared::Polynomial(PolyCurve::new(c)?),
+            Curve::Sigmoid { contrast, centre } => {
+                let c = positive(*contrast, "sigmoid contrast")?;
+                if !(centre.is_finite() && *centre >= 0.0 && *centre <= 64.0) {
+                    return Err(SimError::Parameter(format!(
+                        "sigmoid centre must be 0..=64 stops below saturation, got {centre}"
+                    )));
+                }
+                let xm = (-centre).exp2();
+                Prepared::Sigmoid {
+                    c,
+                    xm_c: xm.powf(c),
+                    top: 1.0 / (1.0 + xm.powf(c)),
+                }
+            }
+            Curve::Log(stops) => {
+                let s = positive(*stops, "log sensor stops")?;
+                if s > 64.0 {
+                    return Err(SimError::Parameter(format!(
+                        "a log sensor spans at most 64 stops, got {s}"
+                    )));
+                }
+                Prepared::Log(s.exp2() - 1.0)
+            }
         })
     }
 }
@@ -228,6 +277,14 @@ pub(crate) enum Prepared {
     Filmic(f64),
     Table(Vec<Vec<f64>>),
     Polynomial(PolyCurve),
+    /// `S(x) = x^c/(x^c + xm_c)`, `top = S(1)`.
+    Sigmoid {
+        c: f64,
+        xm_c: f64,
+        top: f64,
+    },
+    /// `a` of `ln(1 + a·x)/ln(1 + a)`.
+    Log(f64),
 }
 
 /// Grid intervals of [`PolyCurve`]'s bracketing table.
@@ -386,6 +443,11 @@ impl Prepared {
                     p.solve(x)
                 }
             }
+            Prepared::Sigmoid { c, xm_c, top } => {
+                let a = x.powf(*c);
+                a / (a + xm_c) / top
+            }
+            Prepared::Log(a) => (a * x).ln_1p() / a.ln_1p(),
         }
     }
 
@@ -417,6 +479,14 @@ impl Prepared {
                 n[i] * (1.0 - f) + n[i + 1] * f
             }
             Prepared::Polynomial(p) => horner(&p.c, y),
+            Prepared::Sigmoid { c, xm_c, top } => {
+                let s = y * top;
+                if s >= 1.0 {
+                    return 1.0;
+                }
+                (s * xm_c / (1.0 - s)).powf(1.0 / c).min(1.0)
+            }
+            Prepared::Log(a) => (y * a.ln_1p()).exp_m1() / a,
         }
     }
 }
@@ -433,6 +503,15 @@ mod tests {
             Curve::Srgb,
             Curve::Filmic(1.6),
             Curve::Polynomial(vec![0.0, 0.3, 0.5, 0.2]),
+            Curve::Sigmoid {
+                contrast: 0.9,
+                centre: 3.5,
+            },
+            Curve::Sigmoid {
+                contrast: 2.5,
+                centre: 0.0,
+            },
+            Curve::Log(12.0),
         ]
     }
 
