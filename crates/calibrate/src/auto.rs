@@ -22,9 +22,10 @@ use hdrkit_merge::{merge, MergeMethod};
 /// Parameters of [`calibrate_auto`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct AutoParams {
-    /// The response recoveries tried. Default: Debevec (its defaults), Robertson (its defaults),
-    /// Mitsunaga–Nayar (its defaults). The first is also the fallback when the stack is too short
-    /// to score (two frames).
+    /// The response recoveries tried. Default: Debevec at λ 100 (its default), 30 and 10 —
+    /// the smoothness a curve needs depends on the camera (strong S-curves and sparse brackets
+    /// want less), Robertson and Mitsunaga–Nayar with their defaults. The first is also the
+    /// fallback when the stack is too short to score (two frames).
     pub candidates: Vec<Method>,
     /// The merges each response is scored with. Default: the noise-optimal merge only (the merge
     /// hdrkit uses by default); pass several to let the stack choose its merge too.
@@ -35,7 +36,10 @@ pub struct AutoParams {
     /// full one.
     pub max_pixels: usize,
     /// Held-out frames per candidate, spread evenly over the bracket from the shortest to the
-    /// longest exposure (every frame when the stack has no more). Default 4.
+    /// longest exposure (every frame when the stack has no more). Default 6: on the fidelity
+    /// benchmark's real stacks 4 folds let a single badly predicted frame decide (the Xie et al.
+    /// 135° stack: 33.7 dB against 36.3 dB with 6 or 8 folds); 6 are as good as 8 at 3/4 of the
+    /// cost.
     pub folds: usize,
     /// Which values of a held-out frame are scored. Default 5..95 % of the code range.
     pub well: WellExposed,
@@ -46,12 +50,20 @@ impl Default for AutoParams {
         AutoParams {
             candidates: vec![
                 Method::Debevec(DebevecParams::default()),
+                Method::Debevec(DebevecParams {
+                    lambda: 30.0,
+                    ..DebevecParams::default()
+                }),
+                Method::Debevec(DebevecParams {
+                    lambda: 10.0,
+                    ..DebevecParams::default()
+                }),
                 Method::Robertson(RobertsonParams::default()),
                 Method::Mitsunaga(MitsunagaParams::default()),
             ],
             merges: vec![MergeMethod::default()],
             max_pixels: 40_000,
-            folds: 4,
+            folds: 6,
             well: WellExposed::default(),
         }
     }
@@ -94,8 +106,13 @@ impl AutoCalibration {
     /// One line saying what was chosen and why.
     pub fn summary(&self) -> String {
         match self.chosen {
-            None => format!(
+            None if self.scores.is_empty() => format!(
                 "{} (too few frames to score candidates)",
+                self.method.label()
+            ),
+            None => format!(
+                "{} (no candidate could be scored on every held-out frame; the first that \
+                 calibrates the whole stack)",
                 self.method.label()
             ),
             Some(i) => {
@@ -307,16 +324,29 @@ pub fn calibrate_auto(
         }
     }
     let Some((chosen, c, m, _)) = best else {
-        // Nothing could be scored: the first candidate on the whole stack (its own error if any).
-        return Ok(AutoCalibration {
-            calibration: calibrate(stack, first, &hdrkit_core::no_progress)?,
-            method: first.clone(),
-            merge: params.merges[0].clone(),
-            scores,
-            chosen: None,
-            folds,
-            step,
-        });
+        // Nothing could be scored (every candidate failed on some held-out fold, e.g. a frame
+        // without which a channel has no overlap): the first candidate, in order, that
+        // calibrates the whole stack; the first one's error if none does.
+        let mut first_error = None;
+        for method in &params.candidates {
+            match calibrate(stack, method, &hdrkit_core::no_progress) {
+                Ok(calibration) => {
+                    return Ok(AutoCalibration {
+                        calibration,
+                        method: method.clone(),
+                        merge: params.merges[0].clone(),
+                        scores,
+                        chosen: None,
+                        folds,
+                        step,
+                    })
+                }
+                Err(e) => {
+                    first_error.get_or_insert(e);
+                }
+            }
+        }
+        return Err(first_error.expect("at least one candidate"));
     };
     let method = params.candidates[c].clone();
     Ok(AutoCalibration {

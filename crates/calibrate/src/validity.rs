@@ -10,7 +10,7 @@
 //! it changed; [`check`] only finds the problems.
 
 use crate::error::{CalibrateError, Result};
-use hdrkit_core::{ExposureStack, Response};
+use hdrkit_core::{CodeData, ExposureStack, Response};
 
 /// What was wrong with a curve at some codes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -46,15 +46,29 @@ impl std::fmt::Display for Repair {
 /// Per channel, how often each code occurs in the stack (all frames).
 pub fn code_counts(stack: &ExposureStack) -> Vec<Vec<u64>> {
     let (levels, ch) = (stack.levels(), stack.channels());
-    let mut counts = vec![vec![0u64; levels]; ch];
+    // One flat histogram indexed by code·channels + channel: no per-value dispatch.
+    let mut flat = vec![0u64; levels * ch];
     for f in stack.frames() {
-        for p in 0..f.image.pixel_count() {
-            for (c, cc) in counts.iter_mut().enumerate() {
-                cc[f.image.code(p, c) as usize] += 1;
+        match f.image.data() {
+            CodeData::U8(v) => {
+                for px in v.chunks_exact(ch) {
+                    for (c, &z) in px.iter().enumerate() {
+                        flat[z as usize * ch + c] += 1;
+                    }
+                }
+            }
+            CodeData::U16(v) => {
+                for px in v.chunks_exact(ch) {
+                    for (c, &z) in px.iter().enumerate() {
+                        flat[z as usize * ch + c] += 1;
+                    }
+                }
             }
         }
     }
-    counts
+    (0..ch)
+        .map(|c| (0..levels).map(|z| flat[z * ch + c]).collect())
+        .collect()
 }
 
 /// The codes a merge can use in channel `c`: from the lowest to the highest code the stack
@@ -108,13 +122,20 @@ fn problems(channel: usize, t: &[f64], lo: usize, hi: usize) -> Vec<Repair> {
 
 /// The problems of `response` over the codes `stack` uses (empty: the curve is valid there).
 pub fn check(response: &Response, stack: &ExposureStack) -> Result<Vec<Repair>> {
+    check_counts(response, stack, &code_counts(stack))
+}
+
+fn check_counts(
+    response: &Response,
+    stack: &ExposureStack,
+    counts: &[Vec<u64>],
+) -> Result<Vec<Repair>> {
     let r = response
         .resample(stack.bits())?
         .with_channels(stack.channels())?;
-    let counts = code_counts(stack);
     Ok(r.tables()
         .iter()
-        .zip(&counts)
+        .zip(counts)
         .enumerate()
         .filter_map(|(c, (t, n))| used_span(n).map(|(lo, hi)| problems(c, t, lo, hi)))
         .flatten()
@@ -154,11 +175,11 @@ fn isotonic(v: &[f64], w: &[f64]) -> Vec<f64> {
 /// A curve already valid over the span is returned unchanged (bit for bit). An error if a
 /// channel has no positive value or is constant over the span.
 pub fn make_valid(response: &Response, stack: &ExposureStack) -> Result<(Response, Vec<Repair>)> {
-    let found = check(response, stack)?;
+    let counts = code_counts(stack);
+    let found = check_counts(response, stack, &counts)?;
     if found.is_empty() {
         return Ok((response.clone(), found));
     }
-    let counts = code_counts(stack);
     // Repair at the stack's depth and channel count (the merge's layout).
     let r = response
         .resample(stack.bits())?

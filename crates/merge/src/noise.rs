@@ -170,12 +170,13 @@ pub fn merge_noise_optimal(
     let model = match params.noise {
         NoiseSource::Given(m) => m,
         NoiseSource::Fit => {
-            let sensor = fit_noise_model(stack, &tables, &estimate, masks);
-            let (first, _, _) = weighted_pass(stack, &tables, &estimate, sensor, masks);
-            NoiseModel {
-                model_error: fit_model_error(stack, &tables, &first, sensor, masks),
-                ..sensor
+            // A first sensor model from the scatter around the first estimate, then twice:
+            // merge with it and refit everything to leave-one-out residuals.
+            let mut m = fit_noise_model(stack, &tables, &estimate, masks);
+            for _ in 0..2 {
+                m = fit_loo(stack, &tables, &estimate, m, masks);
             }
+            m
         }
     };
     let mut variance = Image::<f32>::new(stack.width(), stack.height(), stack.channels());
@@ -260,25 +261,55 @@ fn accumulate<T: Code>(
     acc: &mut [[f32; 3]],
 ) {
     let (est, time, [shot, read2, eps2], mask) = args;
-    for (k, ((&z, a), &x)) in codes.iter().zip(acc.iter_mut()).zip(est).enumerate() {
-        let c = k % ch;
-        let z = z.index();
-        let q = t.quant[c][z];
-        if q < 0.0 || mask.is_some_and(|m| m[k / ch] == 0) {
+    for (i, ((px, a), xs)) in codes
+        .chunks_exact(ch)
+        .zip(acc.chunks_exact_mut(ch))
+        .zip(est.chunks_exact(ch))
+        .enumerate()
+    {
+        if mask.is_some_and(|m| m[i] == 0) {
             continue;
         }
-        let tau = t.taper[c][z];
-        if tau <= 0.0 {
-            continue;
+        let shared = pixel_taper(px, t);
+        for (c, ((&z, a), &x)) in px.iter().zip(a.iter_mut()).zip(xs).enumerate() {
+            let z = z.index();
+            let q = t.quant[c][z];
+            let tau = channel_taper(shared, t.taper[c][z]);
+            if q < 0.0 || tau <= 0.0 {
+                continue;
+            }
+            let v = t.lin[c][z];
+            let p = (x * time).max(0.0);
+            // A tiny relative floor keeps noise-free (synthetic) data finite.
+            let var = (shot * p + read2 + eps2 * p * p + q).max(1e-12 * v * v + f32::MIN_POSITIVE);
+            let wgt = tau * time * time / var;
+            a[0] += wgt * (v / time);
+            a[1] += wgt;
+            a[2] += tau * wgt;
         }
-        let v = t.lin[c][z];
-        let p = (x * time).max(0.0);
-        // A tiny relative floor keeps noise-free (synthetic) data finite.
-        let var = (shot * p + read2 + eps2 * p * p + q).max(1e-12 * v * v + f32::MIN_POSITIVE);
-        let wgt = tau * time * time / var;
-        a[0] += wgt * (v / time);
-        a[1] += wgt;
-        a[2] += tau * wgt;
+    }
+}
+
+/// The taper a frame's pixel shares over its channels: the smallest of its channels' tapers. A
+/// frame fades out of the whole pixel as soon as one channel nears clipping, so the channels of
+/// a pixel change frames together and no colour fringe follows the clip contour (OpenCV's
+/// MergeDebevec shares its weights for the same reason).
+#[inline]
+fn pixel_taper<T: Code>(px: &[T], t: &NoiseTables) -> f32 {
+    px.iter()
+        .enumerate()
+        .map(|(c, z)| t.taper[c][z.index()])
+        .fold(1.0, f32::min)
+}
+
+/// One channel's taper given the pixel's shared one: the shared taper, but never quite 0 where
+/// the channel itself is usable, so a channel that no other frame sees still has an estimate.
+#[inline]
+fn channel_taper(shared: f32, own: f32) -> f32 {
+    if own <= 0.0 {
+        0.0
+    } else {
+        shared.max(1e-3 * own)
     }
 }
 
@@ -294,8 +325,9 @@ fn fit_noise_model(
 ) -> NoiseModel {
     const BINS: usize = 40;
     let (w, h, ch) = (stack.width(), stack.height(), stack.channels());
-    // About 300 000 values in all (over every frame and channel) pin the two parameters.
-    let step = ((w * h * ch * stack.len()) as f64 / 300_000.0)
+    // About 100 000 values in all (over every frame and channel) pin the two parameters of this
+    // first guess ([`fit_loo`] refines it).
+    let step = ((w * h * ch * stack.len()) as f64 / 100_000.0)
         .sqrt()
         .ceil()
         .max(1.0) as usize;
@@ -353,22 +385,33 @@ fn fit_noise_model(
         let q = b.iter().map(|s| s.2).sum::<f64>() / b.len() as f64;
         pts.push((v, (med - q).max(0.0), b.len() as f64));
     }
-    // Weighted least squares of var = a·v + b over every subset of the two terms; the best fit
-    // with non-negative coefficients wins (a small exact NNLS). The model-error term is not fitted
-    // here: residuals against a first estimate carry that estimate's own error, which also grows
-    // like v², so it is fitted afterwards with leave-one-out residuals ([`fit_model_error`]).
+    // Weighted least squares of var = a·v + b (non-negative). The model-error term is not
+    // fitted here: residuals against a first estimate carry that estimate's own error, which also
+    // grows like v², so it is fitted afterwards with leave-one-out residuals ([`fit_loo`]).
     // Relative weighting: each bin's variance is known to a relative precision.
     let rows: Vec<([f64; 3], f64, f64)> = pts
         .iter()
         .map(|&(v, y, n)| ([v, 1.0, 0.0], y, n / (y.max(1e-30) * y.max(1e-30))))
         .collect();
+    let [a, b, _] = nnls3(&rows, 2);
+    NoiseModel {
+        shot: a,
+        read: b.sqrt(),
+        model_error: 0.0,
+    }
+}
+
+/// Non-negative weighted least squares of `y ≈ Σ_k c_k·x_k` over the first `terms` (≤ 3)
+/// regressors of `rows` (`(x, y, weight)`): every subset of the terms is solved and the best fit
+/// with non-negative coefficients wins (exact for so few terms).
+fn nnls3(rows: &[([f64; 3], f64, f64)], terms: usize) -> [f64; 3] {
     let mut best: Option<([f64; 3], f64)> = None;
-    for mask in 1u32..4 {
-        let idx: Vec<usize> = (0..2).filter(|k| mask & (1 << k) != 0).collect();
+    for mask in 1u32..(1 << terms) {
+        let idx: Vec<usize> = (0..terms).filter(|k| mask & (1 << k) != 0).collect();
         let m = idx.len();
         let mut ata = [[0.0f64; 3]; 3];
         let mut atb = [0.0f64; 3];
-        for (x, y, w) in &rows {
+        for (x, y, w) in rows {
             for i in 0..m {
                 atb[i] += w * x[idx[i]] * y;
                 for j in 0..m {
@@ -397,113 +440,143 @@ fn fit_noise_model(
             best = Some((coef, cost));
         }
     }
-    let [a, b, _] = best.map_or([0.0; 3], |b| b.0);
-    NoiseModel {
-        shot: a,
-        read: b.sqrt(),
-        model_error: 0.0,
-    }
+    best.map_or([0.0; 3], |b| b.0)
 }
 
-/// Fits the model-error term ε of [`NoiseModel`] to leave-one-out residuals: for a subsample of
-/// values and every frame j that sees one usably, the frame's code is compared with what the
-/// *other* frames predict for it (their inverse-variance average under the sensor model, at the
-/// estimate `estimate`), `r = v_j − t_j·x̂₋ⱼ`, whose variance is `σ²_j + t_j²·Var(x̂₋ⱼ)` under the
-/// sensor model alone. ε is the smallest value for which the median of `r² / (that variance +
-/// ε²·p²·(1 + 1/(m − 1)))` (p the predicted signal, m the frames seeing the value) reaches the
-/// median of a χ²₁ variable, 0.4549; 0 when the sensor model already explains the residuals.
-/// The median makes it robust to outliers (motion, a few bad codes).
-fn fit_model_error(
+/// Refits the whole noise model — shot, read and the model error ε — to leave-one-out residuals:
+/// for a subsample of values and every frame j that sees one usably, the frame's code is compared
+/// with what the *other* frames predict for it (their weighted average under `model`, with the
+/// weights refined twice from `estimate` at that value, as the merge's passes would):
+/// `r = v_j − p`, `p = t_j·x̂₋ⱼ`. Its variance is the frame's own
+/// `shot·p + read² + ε²·p² + q(z)` plus the prediction's `t_j²·Var(x̂₋ⱼ)`, which `model` gives.
+/// Residuals are binned by p (log-spaced), each bin's variance taken robustly (the median of r²
+/// over that of a χ²₁ variable), the prediction and quantisation parts removed, and
+/// `shot·p + read² + ε²·p²` fitted by non-negative least squares.
+///
+/// Unlike residuals against a merged estimate that includes the frame itself, these are not
+/// shrunk by the frame's own weight, and the estimate's error is accounted for instead of being
+/// mistaken for sensor noise; so the variance map is calibrated (docs/RESULTS.md: coverage).
+fn fit_loo(
     stack: &ExposureStack,
     t: &NoiseTables,
     estimate: &Radiance,
     model: NoiseModel,
     masks: Option<&[Image<u8>]>,
-) -> f64 {
+) -> NoiseModel {
+    const BINS: usize = 40;
+    const CHI2_MEDIAN: f64 = 0.4549;
     let (w, h, ch) = (stack.width(), stack.height(), stack.channels());
     let n = stack.len();
-    let step = ((w * h * ch * n) as f64 / 300_000.0).sqrt().ceil().max(1.0) as usize;
-    let (shot, read2) = (model.shot, model.read * model.read);
-    // (r², variance under the sensor model, ε² coefficient) per sample.
+    // About 100 000 residuals (values × frames): each of the ~40 bins gets thousands.
+    let step = ((w * h * ch * n) as f64 / 100_000.0).sqrt().ceil().max(1.0) as usize;
+    let (shot, read2, eps2) = (
+        model.shot,
+        model.read * model.read,
+        model.model_error * model.model_error,
+    );
+    // (p, r², known variance: prediction + quantisation) per sample.
     let mut samples: Vec<(f64, f64, f64)> = Vec::new();
-    let mut per_frame: Vec<(f64, f64, f64, f64, f64)> = Vec::with_capacity(n); // (w, X, τ, v, σ²)
+    let mut per_frame: Vec<(f64, f64, f64, f64, f64)> = Vec::with_capacity(n); // (w, X, τ, t, q)
     for y in (0..h).step_by(step) {
         for x in (0..w).step_by(step) {
             let p = y * w + x;
             for c in 0..ch {
-                let xh = estimate.data()[p * ch + c] as f64;
+                let mut xh = estimate.data()[p * ch + c] as f64;
                 if !(xh.is_finite() && xh > 0.0) {
                     continue;
                 }
-                per_frame.clear();
                 let (mut sa, mut sb, mut sc) = (0.0, 0.0, 0.0);
-                for (j, f) in stack.frames().iter().enumerate() {
-                    if masks.is_some_and(|m| m[j].data()[p] == 0) {
-                        continue;
+                for pass in 0..3 {
+                    per_frame.clear();
+                    (sa, sb, sc) = (0.0, 0.0, 0.0);
+                    for (j, f) in stack.frames().iter().enumerate() {
+                        if masks.is_some_and(|m| m[j].data()[p] == 0) {
+                            continue;
+                        }
+                        let z = f.image.code(p, c) as usize;
+                        let shared = (0..ch)
+                            .map(|k| t.taper[k][f.image.code(p, k) as usize])
+                            .fold(1.0f32, f32::min);
+                        let q = t.quant[c][z] as f64;
+                        let tau = channel_taper(shared, t.taper[c][z]) as f64;
+                        if q < 0.0 || tau <= 0.0 {
+                            continue;
+                        }
+                        let time = f.time;
+                        let v = t.lin[c][z] as f64;
+                        let pr = xh * time;
+                        let var = (shot * pr + read2 + eps2 * pr * pr + q)
+                            .max(1e-12 * v * v + f64::MIN_POSITIVE);
+                        let wt = tau * time * time / var;
+                        sa += wt * v / time;
+                        sb += wt;
+                        sc += tau * wt;
+                        per_frame.push((wt, v / time, tau, time, q));
                     }
-                    let z = f.image.code(p, c) as usize;
-                    let (q, tau) = (t.quant[c][z] as f64, t.taper[c][z] as f64);
-                    if q < 0.0 || tau <= 0.0 {
-                        continue;
+                    if sb <= 0.0 {
+                        break;
                     }
-                    let time = f.time;
-                    let v = t.lin[c][z] as f64;
-                    let var = (shot * xh * time + read2 + q).max(1e-12 * v * v + f64::MIN_POSITIVE);
-                    let wt = tau * time * time / var;
-                    sa += wt * v / time;
-                    sb += wt;
-                    sc += tau * wt;
-                    per_frame.push((wt, v / time, tau, v, var));
+                    if pass < 2 {
+                        xh = sa / sb;
+                    }
                 }
-                let m = per_frame.len();
-                if m < 2 {
+                if per_frame.len() < 2 || !(xh.is_finite() && xh > 0.0) {
                     continue;
                 }
-                for &(wt, xj, tau, v, var) in &per_frame {
-                    let time = v / xj.max(f64::MIN_POSITIVE);
+                for &(wt, xj, tau, time, q) in &per_frame {
                     let (a1, b1, c1) = (sa - wt * xj, sb - wt, sc - tau * wt);
-                    if b1 <= 1e-12 * sb || tau < 0.5 {
+                    // Only fully weighted codes (inside the taper) and a real prediction.
+                    if b1 <= 1e-9 * sb || tau < 1.0 {
                         continue;
                     }
-                    let x_other = a1 / b1;
-                    let var_other = c1 / (b1 * b1);
-                    let pred = x_other * time;
-                    let r = v - pred;
-                    let base = var + time * time * var_other;
-                    samples.push((r * r, base, pred * pred * (1.0 + 1.0 / (m - 1) as f64)));
+                    let pred = a1 / b1 * time;
+                    let r = xj * time - pred;
+                    let known = time * time * c1 / (b1 * b1) + q;
+                    if pred > 0.0 {
+                        samples.push((pred, r * r, known));
+                    }
                 }
             }
         }
     }
     if samples.len() < 100 {
-        return 0.0;
+        return model;
     }
-    let median_ratio = |eps2: f64, buf: &mut Vec<f64>| {
-        buf.clear();
-        buf.extend(samples.iter().map(|&(r2, b, s)| r2 / (b + eps2 * s)));
-        let mid = buf.len() / 2;
-        *buf.select_nth_unstable_by(mid, f64::total_cmp).1
-    };
-    const CHI2_MEDIAN: f64 = 0.4549;
-    let mut buf = Vec::with_capacity(samples.len());
-    if median_ratio(0.0, &mut buf) <= CHI2_MEDIAN {
-        return 0.0;
+    let (lo, hi) = samples.iter().fold((f64::INFINITY, 0.0f64), |(l, h), s| {
+        (l.min(s.0), h.max(s.0))
+    });
+    let span = (hi / lo).ln().max(1e-9);
+    let mut bins: Vec<Vec<(f64, f64, f64)>> = vec![Vec::new(); BINS];
+    for s in samples {
+        let b = (((s.0 / lo).ln() / span) * BINS as f64)
+            .floor()
+            .clamp(0.0, (BINS - 1) as f64) as usize;
+        bins[b].push(s);
     }
-    // Bisection on log ε over 1e-5 .. 1.
-    let (mut lo, mut hi) = (-5.0f64, 0.0f64);
-    if median_ratio(1.0, &mut buf) > CHI2_MEDIAN {
-        return 1.0;
+    let mut rows = Vec::new();
+    for b in bins.iter_mut().filter(|b| b.len() >= 20) {
+        let mid = b.len() / 2;
+        let med = b
+            .select_nth_unstable_by(mid, |a, c| a.1.total_cmp(&c.1))
+            .1
+             .1
+            / CHI2_MEDIAN;
+        let k = b.len() as f64;
+        let p = b.iter().map(|s| s.0).sum::<f64>() / k;
+        let known = b.iter().map(|s| s.2).sum::<f64>() / k;
+        let y = (med - known).max(0.0);
+        let wgt = k / (med * med).max(1e-60);
+        rows.push(([p, 1.0, p * p], y, wgt));
     }
-    for _ in 0..40 {
-        let mid = 0.5 * (lo + hi);
-        let e = 10f64.powf(mid);
-        if median_ratio(e * e, &mut buf) > CHI2_MEDIAN {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
+    if rows.len() < 2 {
+        return model;
     }
-    10f64.powf(hi)
+    let [a, b, c] = nnls3(&rows, 3);
+    NoiseModel {
+        shot: a,
+        read: b.sqrt(),
+        model_error: c.sqrt(),
+    }
 }
 
 /// Solves the leading `m × m` block of `a·x = b` (m ≤ 3) by Gaussian elimination with partial
