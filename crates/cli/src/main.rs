@@ -58,6 +58,7 @@ enum Command {
     Stereo(cmd::stereo::Args),
     Video(cmd::video::Args),
     Demo(cmd::demo::Args),
+    Bench(cmd::bench::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -88,6 +89,7 @@ fn main() -> std::process::ExitCode {
         Command::Stereo(a) => cmd::stereo::run(&ctx, a),
         Command::Video(a) => cmd::video::run(&ctx, a),
         Command::Demo(a) => cmd::demo::run(&ctx, a),
+        Command::Bench(a) => cmd::bench::run(&ctx, a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
