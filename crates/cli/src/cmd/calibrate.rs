@@ -3,9 +3,9 @@
 use crate::common::{say, Ctx, StackArgs};
 use anyhow::{Context, Result};
 use clap::{Args as ClapArgs, ValueEnum};
-use hdrkit_calibrate::robertson::{calibrate_robertson, RobertsonParams};
+use hdrkit_calibrate::robertson::RobertsonParams;
 use hdrkit_calibrate::{
-    calibrate_debevec, calibrate_mitsunaga, DebevecParams, Exclusion, MitsunagaParams, Sampling,
+    calibrate_auto, AutoParams, DebevecParams, Exclusion, MethodReport, MitsunagaParams, Sampling,
 };
 use hdrkit_core::{ExposureStack, Response, Weight};
 use serde_json::json;
@@ -44,6 +44,12 @@ pub struct Args {
 /// Response-recovery methods.
 #[derive(Clone, Copy, Debug, PartialEq, ValueEnum)]
 pub enum Method {
+    /// The stack chooses: Debevec, Robertson and Mitsunaga-Nayar (with the options given) are
+    /// each scored by leave-one-out prediction of the stack's own frames on a subsampled copy,
+    /// and the best calibrates the whole stack; every candidate's score is reported (--json).
+    /// Robertson is not tried on brackets whose ratios are all powers of one ratio, where its
+    /// curve is ambiguous. The default.
+    Auto,
     /// Debevec & Malik 1997: smoothness-regularised least squares on samples.
     Debevec,
     /// Robertson, Borman & Stevenson 2003: alternating irradiance and response estimates over
@@ -60,7 +66,7 @@ impl CalibArgs {
         match &self.calibration {
             CalibrationArg::Method(m) => Ok(*m),
             CalibrationArg::File(p) => anyhow::bail!(
-                "--calibration {}: a calibration file applies to `merge` only; give a method (debevec, robertson, mitsunaga)",
+                "--calibration {}: a calibration file applies to `merge` only; give a method (auto, debevec, robertson, mitsunaga)",
                 p.display()
             ),
         }
@@ -71,6 +77,7 @@ impl Method {
     /// The method's name on the command line.
     pub fn name(self) -> &'static str {
         match self {
+            Method::Auto => "auto",
             Method::Debevec => "debevec",
             Method::Robertson => "robertson",
             Method::Mitsunaga => "mitsunaga",
@@ -102,17 +109,18 @@ fn parse_calibration(s: &str) -> std::result::Result<CalibrationArg, String> {
         return Ok(CalibrationArg::File(p));
     }
     Err(format!(
-        "'{s}' is neither a method (debevec, robertson, mitsunaga) nor a calibration file"
+        "'{s}' is neither a method (auto, debevec, robertson, mitsunaga) nor a calibration file"
     ))
 }
 
 /// Calibration options (shared with `merge` and `check-stack`, which calibrate when no response is given).
 #[derive(ClapArgs, Clone, Debug)]
 pub struct CalibArgs {
-    /// Calibration method when a command calibrates on its own (calibrate: --method):
-    /// debevec, robertson or mitsunaga. `merge` also takes a photometric calibration file here
-    /// (cal.json from `hdrkit photometric calibrate`; the same as --calibration-file).
-    #[arg(long, value_name = "METHOD|cal.json", default_value = "debevec", value_parser = parse_calibration)]
+    /// Calibration method when a command calibrates on its own (calibrate: --method): auto (the
+    /// stack chooses by predicting its own frames), debevec, robertson or mitsunaga. `merge` also
+    /// takes a photometric calibration file here (cal.json from `hdrkit photometric calibrate`;
+    /// the same as --calibration-file).
+    #[arg(long, value_name = "METHOD|cal.json", default_value = "auto", value_parser = parse_calibration)]
     pub calibration: CalibrationArg,
     /// Number of samples (patches or single pixels; Debevec and Mitsunaga).
     #[arg(long)]
@@ -171,7 +179,7 @@ impl Default for CalibArgs {
     /// The command-line defaults.
     fn default() -> Self {
         CalibArgs {
-            calibration: CalibrationArg::Method(Method::Debevec),
+            calibration: CalibrationArg::Method(Method::Auto),
             samples: None,
             lambda: None,
             sampling: None,
@@ -291,20 +299,24 @@ impl CalibArgs {
     }
 }
 
-/// Runs a calibration method and reports it (a line on stderr, a JSON report); shared with
-/// `merge`, `check-stack` and `demo`.
-pub fn calibrate(
-    stack: &ExposureStack,
-    args: &CalibArgs,
-    method: Method,
-) -> Result<(Response, serde_json::Value)> {
-    let names: Vec<&str> = stack.frames().iter().map(|f| f.name.as_str()).collect();
-    let context = || format!("calibrating {}", names.join(", "));
-    let (response, report, summary) = match method {
-        Method::Debevec => {
-            let p = args.debevec()?;
-            let (r, rep) = calibrate_debevec(stack, &p).with_context(context)?;
-            let summary = format!(
+/// The library method for one explicit CLI method.
+fn library_method(args: &CalibArgs, method: Method) -> Result<hdrkit_calibrate::Method> {
+    Ok(match method {
+        Method::Debevec => hdrkit_calibrate::Method::Debevec(args.debevec()?),
+        Method::Robertson => hdrkit_calibrate::Method::Robertson(args.robertson()?),
+        Method::Mitsunaga => hdrkit_calibrate::Method::Mitsunaga(args.mitsunaga()),
+        Method::Auto => anyhow::bail!("auto is not a single method"),
+    })
+}
+
+/// A one-line summary and a JSON report of one method's calibration.
+fn describe(
+    method: &hdrkit_calibrate::Method,
+    report: &MethodReport,
+) -> (String, serde_json::Value) {
+    match (method, report) {
+        (hdrkit_calibrate::Method::Debevec(p), MethodReport::Debevec(rep)) => (
+            format!(
                 "Debevec-Malik: {} {} samples, λ {}, {} weight; rms log residual {}",
                 rep.samples,
                 p.sampling.name(),
@@ -315,8 +327,8 @@ pub fn calibrate(
                     .map(|v| format!("{v:.4}"))
                     .collect::<Vec<_>>()
                     .join("/")
-            );
-            let report = json!({
+            ),
+            json!({
                 "samples": rep.samples,
                 "sampling": p.sampling.name(),
                 "lambda": p.lambda,
@@ -324,14 +336,10 @@ pub fn calibrate(
                 "solve_levels": rep.solve_levels,
                 "usable_observations": rep.usable_observations,
                 "rms_log_residual": rep.rms_log_residual,
-            });
-            (r, report, summary)
-        }
-        Method::Robertson => {
-            let p = args.robertson()?;
-            let (r, rep) =
-                calibrate_robertson(stack, &p, &hdrkit_core::no_progress).with_context(context)?;
-            let summary = format!(
+            }),
+        ),
+        (hdrkit_calibrate::Method::Robertson(p), MethodReport::Robertson(rep)) => (
+            format!(
                 "Robertson: {} iterations ({}), {} pixels, final change {:.2e}",
                 rep.iterations,
                 if rep.converged {
@@ -341,8 +349,8 @@ pub fn calibrate(
                 },
                 rep.pixels_used,
                 rep.changes.last().copied().unwrap_or(0.0)
-            );
-            let report = json!({
+            ),
+            json!({
                 "iterations": rep.iterations,
                 "converged": rep.converged,
                 "changes": rep.changes,
@@ -350,13 +358,10 @@ pub fn calibrate(
                 "observed_levels": rep.observed_levels,
                 "pixels_used": rep.pixels_used,
                 "weight": p.weight.name(),
-            });
-            (r, report, summary)
-        }
-        Method::Mitsunaga => {
-            let p = args.mitsunaga();
-            let (r, rep) = calibrate_mitsunaga(stack, &p).with_context(context)?;
-            let summary = format!(
+            }),
+        ),
+        (hdrkit_calibrate::Method::Mitsunaga(p), MethodReport::Mitsunaga(rep)) => (
+            format!(
                 "Mitsunaga-Nayar: order {} chosen of 1..{} from {} {} samples{}",
                 rep.order,
                 p.max_order,
@@ -367,8 +372,8 @@ pub fn calibrate(
                 } else {
                     String::new()
                 }
-            );
-            let report = json!({
+            ),
+            json!({
                 "order": rep.order,
                 "coefficients": rep.coefficients,
                 "orders": rep.orders.iter().map(|o| json!({
@@ -379,15 +384,89 @@ pub fn calibrate(
                 "ratios": rep.ratios,
                 "samples": rep.samples,
                 "sampling": p.sampling.name(),
+            }),
+        ),
+        _ => (method.label(), json!({})),
+    }
+}
+
+/// Runs a calibration method and reports it (a line on stderr, a JSON report); shared with
+/// `merge`, `check-stack` and `demo`. Every curve is made physically valid over the codes the
+/// stack uses (positive, non-decreasing); what had to be repaired is said and reported.
+/// `auto` scores the three methods (with these options) and keeps the best.
+pub fn calibrate(
+    stack: &ExposureStack,
+    args: &CalibArgs,
+    method: Method,
+) -> Result<(Response, serde_json::Value)> {
+    let names: Vec<&str> = stack.frames().iter().map(|f| f.name.as_str()).collect();
+    let context = || format!("calibrating {}", names.join(", "));
+    let none = &hdrkit_core::no_progress;
+    let (chosen, cal, auto) = if method == Method::Auto {
+        // The library's candidates, with the options given on the command line laid over each
+        // (a --lambda replaces the Debevec variants' own smoothness weights).
+        let mut candidates = Vec::new();
+        for c in AutoParams::default().candidates {
+            candidates.push(match c {
+                hdrkit_calibrate::Method::Debevec(p) => {
+                    let mut d = args.debevec()?;
+                    if args.lambda.is_none() {
+                        d.lambda = p.lambda;
+                    }
+                    hdrkit_calibrate::Method::Debevec(d)
+                }
+                hdrkit_calibrate::Method::Robertson(_) => library_method(args, Method::Robertson)?,
+                hdrkit_calibrate::Method::Mitsunaga(_) => library_method(args, Method::Mitsunaga)?,
             });
-            (r, report, summary)
         }
+        candidates.dedup();
+        let params = AutoParams {
+            candidates,
+            ..AutoParams::default()
+        };
+        let a = calibrate_auto(stack, &params, none).with_context(context)?;
+        say(format!("automatic calibration: {}", a.summary()));
+        let scores: Vec<serde_json::Value> = a
+            .scores
+            .iter()
+            .map(|s| json!({ "calibration": s.calibration, "merge": s.merge, "psnr_db": s.psnr_db, "failure": s.failure }))
+            .collect();
+        let auto = json!({
+            "chosen": a.method.name(),
+            "chosen_settings": a.method.label(),
+            "candidates": scores,
+            "held_out_frames": a.folds,
+            "subsample_step": a.step,
+        });
+        (a.method, a.calibration, Some(auto))
+    } else {
+        let m = library_method(args, method)?;
+        let cal = hdrkit_calibrate::calibrate(stack, &m, none).with_context(context)?;
+        (m, cal, None)
     };
+    let (summary, mut report) = describe(&chosen, &cal.report);
+    for r in &cal.repairs {
+        say(format!("warning: {r}; repaired (isotonic regression)"));
+    }
+    if let Some(obj) = report.as_object_mut() {
+        obj.insert("method".into(), json!(chosen.name()));
+        obj.insert(
+            "repairs".into(),
+            json!(cal
+                .repairs
+                .iter()
+                .map(|r| r.to_string())
+                .collect::<Vec<_>>()),
+        );
+        if let Some(a) = auto {
+            obj.insert("auto".into(), a);
+        }
+    }
     say(format!(
         "calibrated {} exposures with {summary}",
         stack.len()
     ));
-    Ok((response, report))
+    Ok((cal.response, report))
 }
 
 /// Writes the response plot.

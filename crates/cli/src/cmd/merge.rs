@@ -170,7 +170,9 @@ pub fn merge_with(
                 radiance: m.radiance,
                 report: m.report,
                 variance: Some(m.variance),
-                noise_model: Some(json!({ "shot": m.model.shot, "read": m.model.read })),
+                noise_model: Some(
+                    json!({ "shot": m.model.shot, "read": m.model.read, "model_error": m.model.model_error }),
+                ),
             }
         }
         Method::Mertens => {
@@ -302,7 +304,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
             let method = match &a.calib.calibration {
                 CalibrationArg::Method(m) => *m,
                 // A calibration file without a response table: recover one as by default.
-                CalibrationArg::File(_) => crate::cmd::calibrate::Method::Debevec,
+                CalibrationArg::File(_) => crate::cmd::calibrate::Method::Auto,
             };
             let (r, rep) = calibrate(&stack, &a.calib, method)?;
             (r, Some(rep))
