@@ -323,7 +323,6 @@ fn fit_noise_model(
     estimate: &Radiance,
     masks: Option<&[Image<u8>]>,
 ) -> NoiseModel {
-    const BINS: usize = 40;
     let (w, h, ch) = (stack.width(), stack.height(), stack.channels());
     // About 100 000 values in all (over every frame and channel) pin the two parameters of this
     // first guess ([`fit_loo`] refines it).
@@ -365,6 +364,38 @@ fn fit_noise_model(
             model_error: 0.0,
         };
     }
+    // Weighted least squares of var = a·v + b (non-negative). The model-error term is not
+    // fitted here: residuals against a first estimate carry that estimate's own error, which also
+    // grows like v², so it is fitted afterwards with leave-one-out residuals ([`fit_loo`]).
+    let rows: Vec<([f64; 3], f64, f64)> = binned_variances(samples)
+        .into_iter()
+        .map(|b| ([b.signal, 1.0, 0.0], b.excess, b.weight))
+        .collect();
+    let [a, b, _] = nnls3(&rows, 2);
+    NoiseModel {
+        shot: a,
+        read: b.sqrt(),
+        model_error: 0.0,
+    }
+}
+
+/// One signal bin of [`binned_variances`].
+struct Bin {
+    /// Mean predicted signal.
+    signal: f64,
+    /// Robust variance of the residuals less the mean known part (≥ 0).
+    excess: f64,
+    /// Least-squares weight: the count over the squared variance (a bin's variance is known to a
+    /// relative precision).
+    weight: f64,
+}
+
+/// Bins `(signal, squared residual, known variance)` samples by signal (40 log-spaced bins) and
+/// gives, per bin with at least 20 samples, the robust variance (the median squared residual over
+/// that of a χ²₁ variable, so outliers do not count) less the bin's mean known variance.
+fn binned_variances(samples: Vec<(f64, f64, f64)>) -> Vec<Bin> {
+    const BINS: usize = 40;
+    const CHI2_MEDIAN: f64 = 0.4549;
     let (lo, hi) = samples.iter().fold((f64::INFINITY, 0.0f64), |(l, h), s| {
         (l.min(s.0), h.max(s.0))
     });
@@ -376,29 +407,25 @@ fn fit_noise_model(
             .clamp(0.0, (BINS - 1) as f64) as usize;
         bins[b].push(s);
     }
-    // (v, variance, count) per populated bin.
-    let mut pts = Vec::new();
-    for b in bins.iter_mut().filter(|b| b.len() >= 20) {
-        b.sort_by(|a, c| a.1.total_cmp(&c.1));
-        let med = b[b.len() / 2].1 / 0.4549;
-        let v = b.iter().map(|s| s.0).sum::<f64>() / b.len() as f64;
-        let q = b.iter().map(|s| s.2).sum::<f64>() / b.len() as f64;
-        pts.push((v, (med - q).max(0.0), b.len() as f64));
-    }
-    // Weighted least squares of var = a·v + b (non-negative). The model-error term is not
-    // fitted here: residuals against a first estimate carry that estimate's own error, which also
-    // grows like v², so it is fitted afterwards with leave-one-out residuals ([`fit_loo`]).
-    // Relative weighting: each bin's variance is known to a relative precision.
-    let rows: Vec<([f64; 3], f64, f64)> = pts
-        .iter()
-        .map(|&(v, y, n)| ([v, 1.0, 0.0], y, n / (y.max(1e-30) * y.max(1e-30))))
-        .collect();
-    let [a, b, _] = nnls3(&rows, 2);
-    NoiseModel {
-        shot: a,
-        read: b.sqrt(),
-        model_error: 0.0,
-    }
+    bins.iter_mut()
+        .filter(|b| b.len() >= 20)
+        .map(|b| {
+            let mid = b.len() / 2;
+            let med = b
+                .select_nth_unstable_by(mid, |a, c| a.1.total_cmp(&c.1))
+                .1
+                 .1
+                / CHI2_MEDIAN;
+            let k = b.len() as f64;
+            let signal = b.iter().map(|s| s.0).sum::<f64>() / k;
+            let known = b.iter().map(|s| s.2).sum::<f64>() / k;
+            Bin {
+                signal,
+                excess: (med - known).max(0.0),
+                weight: k / (med * med).max(1e-60),
+            }
+        })
+        .collect()
 }
 
 /// Non-negative weighted least squares of `y ≈ Σ_k c_k·x_k` over the first `terms` (≤ 3)
@@ -463,8 +490,6 @@ fn fit_loo(
     model: NoiseModel,
     masks: Option<&[Image<u8>]>,
 ) -> NoiseModel {
-    const BINS: usize = 40;
-    const CHI2_MEDIAN: f64 = 0.4549;
     let (w, h, ch) = (stack.width(), stack.height(), stack.channels());
     let n = stack.len();
     // About 100 000 residuals (values × frames): each of the ~40 bins gets thousands.
@@ -542,32 +567,10 @@ fn fit_loo(
     if samples.len() < 100 {
         return model;
     }
-    let (lo, hi) = samples.iter().fold((f64::INFINITY, 0.0f64), |(l, h), s| {
-        (l.min(s.0), h.max(s.0))
-    });
-    let span = (hi / lo).ln().max(1e-9);
-    let mut bins: Vec<Vec<(f64, f64, f64)>> = vec![Vec::new(); BINS];
-    for s in samples {
-        let b = (((s.0 / lo).ln() / span) * BINS as f64)
-            .floor()
-            .clamp(0.0, (BINS - 1) as f64) as usize;
-        bins[b].push(s);
-    }
-    let mut rows = Vec::new();
-    for b in bins.iter_mut().filter(|b| b.len() >= 20) {
-        let mid = b.len() / 2;
-        let med = b
-            .select_nth_unstable_by(mid, |a, c| a.1.total_cmp(&c.1))
-            .1
-             .1
-            / CHI2_MEDIAN;
-        let k = b.len() as f64;
-        let p = b.iter().map(|s| s.0).sum::<f64>() / k;
-        let known = b.iter().map(|s| s.2).sum::<f64>() / k;
-        let y = (med - known).max(0.0);
-        let wgt = k / (med * med).max(1e-60);
-        rows.push(([p, 1.0, p * p], y, wgt));
-    }
+    let rows: Vec<([f64; 3], f64, f64)> = binned_variances(samples)
+        .into_iter()
+        .map(|b| ([b.signal, 1.0, b.signal * b.signal], b.excess, b.weight))
+        .collect();
     if rows.len() < 2 {
         return model;
     }
