@@ -30,8 +30,12 @@
 //! order `1..=max_order` is fitted and reported with its error ε, RMS residual `√(ε / pairs)`,
 //! relative error `ε / ν` and R² (see [`OrderFit::r2`]). The orders are nested, so the relative
 //! error can only fall with N; the chosen order is the lowest after which neither of the next two
-//! orders lowers it by [`MitsunagaParams::order_tolerance`] (2 %) or more. Past the true order of
-//! a polynomial response the error falls only by fitting noise and small systematic effects.
+//! orders lowers it by [`MitsunagaParams::order_tolerance`] (2 %) or more, among the orders whose
+//! curve is physically valid (positive and non-decreasing over the sampled codes; an order that
+//! bends back is reported in `skipped_orders`). Past the true order of a polynomial response the
+//! error falls only by fitting noise and small systematic effects; on 8-bit data those effects
+//! keep paying a little up to the highest order, and the highest orders are the ones that turn
+//! over near the ends.
 //!
 //! **Ratio refinement** (optional, for approximate exposure times): alternate between solving the
 //! coefficients with the current ratios and updating each ratio from the current `f` by least
@@ -307,13 +311,32 @@ pub fn calibrate_mitsunaga(
     if fits.is_empty() {
         return Err(last_error.expect("an order was tried"));
     }
-    let chosen = select_order(
-        &fits
+    // Selection runs over the physically valid fits only (positive, non-decreasing over the
+    // codes the samples span): a higher order that lowers the error by bending the curve back
+    // is fitting noise and clipping effects, not the camera. All fits if none is valid.
+    let valid: Vec<usize> = (0..fits.len())
+        .filter(|&i| is_physical(&fits[i].1, p.code_range))
+        .collect();
+    let pool: Vec<usize> = if valid.is_empty() {
+        (0..fits.len()).collect()
+    } else {
+        valid
+    };
+    for (i, (f, _)) in fits.iter().enumerate() {
+        if !pool.contains(&i) {
+            skipped.push((
+                f.order,
+                "not positive and non-decreasing over the sampled codes".into(),
+            ));
+        }
+    }
+    let chosen = pool[select_order(
+        &pool
             .iter()
-            .map(|(f, _)| f.relative_error)
+            .map(|&i| fits[i].0.relative_error)
             .collect::<Vec<_>>(),
         p.order_tolerance,
-    );
+    )];
     let (fit, legendre) = fits[chosen].clone();
 
     let mid = (levels / 2) as f64 / top;
@@ -372,6 +395,22 @@ fn select_order(rel: &[f64], tol: f64) -> usize {
                 .all(|&r| r >= (1.0 - tol) * rel[i])
         })
         .unwrap_or(rel.len() - 1)
+}
+
+/// Whether every channel's polynomial (Legendre coefficients on normalised codes) is positive and
+/// non-decreasing over `range` (checked on 512 points).
+fn is_physical(legendre: &[Vec<f64>], range: [f64; 2]) -> bool {
+    const POINTS: usize = 512;
+    legendre.iter().all(|a| {
+        let mut last = 0.0;
+        (0..=POINTS).all(|k| {
+            let m = range[0] + (range[1] - range[0]) * k as f64 / POINTS as f64;
+            let v = eval_legendre(a, m);
+            let ok = v.is_finite() && v > 0.0 && v >= last;
+            last = v;
+            ok
+        })
+    })
 }
 
 /// Orders beyond a candidate that order selection checks.
