@@ -22,10 +22,12 @@ use hdrkit_merge::{merge, MergeMethod};
 /// Parameters of [`calibrate_auto`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct AutoParams {
-    /// The response recoveries tried. Default: Debevec at λ 100 (its default), 30 and 10 —
-    /// the smoothness a curve needs depends on the camera (strong S-curves and sparse brackets
-    /// want less), Robertson and Mitsunaga–Nayar with their defaults. The first is also the
-    /// fallback when the stack is too short to score (two frames).
+    /// The response recoveries tried. Default: Mitsunaga–Nayar, Debevec at λ 100 (its default),
+    /// 30 and 10 — the smoothness a curve needs depends on the camera (strong S-curves and sparse
+    /// brackets want less) — and Robertson, each with its defaults. The first is also the
+    /// fallback when the stack is too short to score (two frames): Mitsunaga–Nayar, the single
+    /// recovery with the lowest median error and the fewest cameras more than 10 % above the
+    /// oracle on the fidelity benchmark's grid (docs/RESULTS.md).
     pub candidates: Vec<Method>,
     /// The merges each response is scored with. Default: the noise-optimal merge only (the merge
     /// hdrkit uses by default); pass several to let the stack choose its merge too.
@@ -49,6 +51,7 @@ impl Default for AutoParams {
     fn default() -> Self {
         AutoParams {
             candidates: vec![
+                Method::Mitsunaga(MitsunagaParams::default()),
                 Method::Debevec(DebevecParams::default()),
                 Method::Debevec(DebevecParams {
                     lambda: 30.0,
@@ -59,7 +62,6 @@ impl Default for AutoParams {
                     ..DebevecParams::default()
                 }),
                 Method::Robertson(RobertsonParams::default()),
-                Method::Mitsunaga(MitsunagaParams::default()),
             ],
             merges: vec![MergeMethod::default()],
             max_pixels: 40_000,
@@ -76,10 +78,12 @@ pub struct CandidateScore {
     pub calibration: String,
     /// The merge ([`MergeMethod::name`]).
     pub merge: String,
-    /// Mean leave-one-out prediction PSNR over the held-out frames, dB (higher is better);
-    /// `None` when the candidate failed.
+    /// Mean leave-one-out prediction PSNR over the held-out frames it could predict, dB (higher
+    /// is better); `None` when it could predict none.
     pub psnr_db: Option<f64>,
-    /// Why the candidate could not be scored.
+    /// How many held-out frames it predicted.
+    pub scored_folds: usize,
+    /// Why it could not predict some held-out frame (or was not tried).
     pub failure: Option<String>,
 }
 
@@ -210,9 +214,10 @@ fn fold_frames(stack: &ExposureStack, folds: usize) -> Vec<usize> {
 /// stack's own held-out frames best, then calibrates the whole stack with it. `progress`
 /// receives (scored fits, fits to score).
 ///
-/// Stacks of two frames cannot be scored: the first candidate is used. A candidate that fails
-/// on some held-out fold is reported and not chosen; if every candidate fails, the first
-/// candidate's error on the whole stack is returned.
+/// Stacks of two frames cannot be scored: the first candidate is used. A candidate that cannot
+/// predict some held-out frame (it cannot calibrate without it) is reported and ranks below every
+/// candidate that predicts more frames; if none predicts any, the first candidate that calibrates
+/// the whole stack is used.
 pub fn calibrate_auto(
     stack: &ExposureStack,
     params: &AutoParams,
@@ -247,36 +252,43 @@ pub fn calibrate_auto(
             step,
         });
     }
-    let small: Vec<Frame> = stack
-        .frames()
-        .iter()
-        .map(|f| {
-            Ok(Frame {
-                image: decimate(&f.image, step)?,
-                time: f.time,
-                name: f.name.clone(),
+    let small = ExposureStack::new(
+        stack
+            .frames()
+            .iter()
+            .map(|f| {
+                Ok(Frame {
+                    image: decimate(&f.image, step)?,
+                    time: f.time,
+                    name: f.name.clone(),
+                })
             })
-        })
-        .collect::<Result<_>>()?;
+            .collect::<Result<Vec<_>>>()?,
+    )?;
     let total = (params.candidates.len() * folds.len()) as u64;
     let equal_ratio = equal_ratio_step(&stack.times());
     let mut done = 0u64;
-    // psnr[c][m] summed over folds; None once a fold failed.
-    let mut sums: Vec<Vec<std::result::Result<f64, String>>> =
-        vec![vec![Ok(0.0); params.merges.len()]; params.candidates.len()];
+    // Per candidate and merge: the PSNR summed over the folds it could score, how many those
+    // were, and the first failure.
+    #[derive(Clone)]
+    struct Tally {
+        sum: f64,
+        scored: usize,
+        failure: Option<String>,
+    }
+    let empty = Tally {
+        sum: 0.0,
+        scored: 0,
+        failure: None,
+    };
+    let mut tallies = vec![vec![empty; params.merges.len()]; params.candidates.len()];
     for &k in &folds {
-        let rest: Vec<Frame> = small
-            .iter()
-            .enumerate()
-            .filter(|(i, _)| *i != k)
-            .map(|(_, f)| f.clone())
-            .collect();
-        let sub = ExposureStack::new(rest)?;
-        let held = &small[k];
+        let sub = small.without(k)?;
+        let held = &small.frames()[k];
         for (c, method) in params.candidates.iter().enumerate() {
             if let (Method::Robertson(_), Some(step)) = (method, equal_ratio) {
-                for m in &mut sums[c] {
-                    *m = Err(format!(
+                for t in &mut tallies[c] {
+                    t.failure = Some(format!(
                         "not tried: every exposure ratio is a power of 2^{step:.2}, where Robertson's \
                          curve is ambiguous and prediction cannot show it"
                     ));
@@ -285,48 +297,54 @@ pub fn calibrate_auto(
             }
             let fit = calibrate(&sub, method, &hdrkit_core::no_progress);
             for (m, merge_method) in params.merges.iter().enumerate() {
-                if sums[c][m].is_err() {
-                    continue;
-                }
                 let score = fit
                     .as_ref()
                     .map_err(|e| e.to_string())
                     .and_then(|cal| predict_psnr(&sub, cal, merge_method, held, params.well));
-                sums[c][m] = match (&sums[c][m], score) {
-                    (Ok(s), Ok(p)) => Ok(s + p),
-                    (_, Err(e)) => Err(format!("held-out {}: {e}", held.name)),
-                    (Err(e), _) => Err(e.clone()),
-                };
+                let t = &mut tallies[c][m];
+                match score {
+                    Ok(p) => {
+                        t.sum += p;
+                        t.scored += 1;
+                    }
+                    Err(e) => {
+                        t.failure
+                            .get_or_insert(format!("held-out {}: {e}", held.name));
+                    }
+                }
             }
             done += 1;
             progress(done, total);
         }
     }
+    // The winner: the most held-out frames predicted, then the best mean PSNR over them (a
+    // candidate that cannot calibrate without some frame is not excluded, but loses to one that
+    // can).
     let mut scores = Vec::new();
-    let mut best: Option<(usize, usize, usize, f64)> = None;
+    let mut best: Option<(usize, usize, usize, (usize, f64))> = None;
     for (c, method) in params.candidates.iter().enumerate() {
         for (m, merge_method) in params.merges.iter().enumerate() {
-            let (psnr_db, failure) = match &sums[c][m] {
-                Ok(s) => (Some(s / folds.len() as f64), None),
-                Err(e) => (None, Some(e.clone())),
-            };
+            let t = &tallies[c][m];
+            let psnr_db = (t.scored > 0).then(|| t.sum / t.scored as f64);
             if let Some(p) = psnr_db {
-                if best.is_none_or(|b| p > b.3) {
-                    best = Some((scores.len(), c, m, p));
+                let key = (t.scored, p);
+                if best.is_none_or(|b| key.0 > b.3 .0 || (key.0 == b.3 .0 && key.1 > b.3 .1)) {
+                    best = Some((scores.len(), c, m, key));
                 }
             }
             scores.push(CandidateScore {
                 calibration: method.label(),
                 merge: merge_method.name().to_string(),
                 psnr_db,
-                failure,
+                scored_folds: t.scored,
+                failure: t.failure.clone(),
             });
         }
     }
     let Some((chosen, c, m, _)) = best else {
-        // Nothing could be scored (every candidate failed on some held-out fold, e.g. a frame
-        // without which a channel has no overlap): the first candidate, in order, that
-        // calibrates the whole stack; the first one's error if none does.
+        // Nothing could be scored (every candidate failed on every held-out frame): the first
+        // candidate, in order, that calibrates the whole stack; the first one's error if none
+        // does.
         let mut first_error = None;
         for method in &params.candidates {
             match calibrate(stack, method, &hdrkit_core::no_progress) {

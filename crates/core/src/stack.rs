@@ -89,6 +89,24 @@ impl ExposureStack {
     pub fn frames(&self) -> &[Frame] {
         &self.frames
     }
+    /// The stack without frame `k` (for leave-one-out evaluation); an error when fewer than two
+    /// frames would remain or `k` is out of range.
+    pub fn without(&self, k: usize) -> Result<ExposureStack> {
+        if k >= self.frames.len() {
+            return Err(CoreError::Stack(format!(
+                "frame {k} is out of range for a stack of {}",
+                self.frames.len()
+            )));
+        }
+        let rest = self
+            .frames
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| *i != k)
+            .map(|(_, f)| f.clone())
+            .collect();
+        ExposureStack::new(rest)
+    }
     /// Number of frames.
     pub fn len(&self) -> usize {
         self.frames.len()

@@ -120,14 +120,7 @@ pub fn check_stack<E: std::fmt::Display>(
     let mut out = Vec::new();
     for k in 0..stack.len() {
         let held = &stack.frames()[k];
-        let rest: Vec<_> = stack
-            .frames()
-            .iter()
-            .enumerate()
-            .filter(|(i, _)| *i != k)
-            .map(|(_, f)| f.clone())
-            .collect();
-        let sub = ExposureStack::new(rest)?;
+        let sub = stack.without(k)?;
         let fail = |msg: String| EvaluateError::Pipeline {
             frame: held.name.clone(),
             msg,
