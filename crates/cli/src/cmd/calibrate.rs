@@ -429,7 +429,7 @@ pub fn calibrate(
         let scores: Vec<serde_json::Value> = a
             .scores
             .iter()
-            .map(|s| json!({ "calibration": s.calibration, "merge": s.merge, "psnr_db": s.psnr_db, "failure": s.failure }))
+            .map(|s| json!({ "calibration": s.calibration, "merge": s.merge, "psnr_db": s.psnr_db, "held_out_scored": s.scored_folds, "failure": s.failure }))
             .collect();
         let auto = json!({
             "chosen": a.method.name(),

@@ -4,10 +4,9 @@ use crate::cmd::calibrate::{calibrate, CalibArgs, CalibrationArg};
 use crate::common::{progress_bar, read_response_for, say, Ctx, StackArgs};
 use anyhow::Result;
 use clap::{Args as ClapArgs, ValueEnum};
-use hdrkit_core::{ExposureStack, Image, Radiance, Response, Weight};
+use hdrkit_core::{ExposureStack, Image, Response, Weight};
 use hdrkit_merge::{
-    merge_debevec_masked, merge_noise_optimal, robertson::merge_robertson_masked,
-    robertson::RobertsonMergeParams, MergeParams, MergeReport, NoiseMergeParams,
+    robertson::RobertsonMergeParams, MergeMethod, MergeParams, Merged, NoiseMergeParams,
 };
 use serde_json::json;
 use std::path::PathBuf;
@@ -114,19 +113,8 @@ pub enum UncertaintyKind {
     Variance,
 }
 
-/// A merge's outputs.
-pub struct Merged {
-    /// The radiance map.
-    pub radiance: Radiance,
-    /// Clipping counts.
-    pub report: MergeReport,
-    /// Variance per value (noise-optimal only).
-    pub variance: Option<Radiance>,
-    /// The noise model (noise-optimal only), as JSON.
-    pub noise_model: Option<serde_json::Value>,
-}
-
-/// Runs one merge method; shared with `check-stack` and `demo`.
+/// Runs one merge method through the library's single entry; shared with `check-stack` and
+/// `demo`. `weight` replaces the method's default code weight (Debevec, Robertson).
 pub fn merge_with(
     method: Method,
     stack: &ExposureStack,
@@ -136,49 +124,20 @@ pub fn merge_with(
     masks: Option<&[Image<u8>]>,
     progress: hdrkit_core::Progress<'_>,
 ) -> Result<Merged> {
-    let plain = |(radiance, report)| Merged {
-        radiance,
-        report,
-        variance: None,
-        noise_model: None,
-    };
-    Ok(match method {
-        Method::Debevec => {
-            let p = MergeParams {
-                weight: weight.unwrap_or(Weight::Hat),
-                shared_weight,
-            };
-            plain(merge_debevec_masked(stack, response, &p, masks, progress)?)
-        }
-        Method::Robertson => {
-            let p = RobertsonMergeParams {
-                weight: weight.unwrap_or(Weight::Robertson),
-            };
-            plain(merge_robertson_masked(
-                stack, response, &p, masks, progress,
-            )?)
-        }
-        Method::NoiseOptimal => {
-            let m = merge_noise_optimal(
-                stack,
-                response,
-                &NoiseMergeParams::default(),
-                masks,
-                progress,
-            )?;
-            Merged {
-                radiance: m.radiance,
-                report: m.report,
-                variance: Some(m.variance),
-                noise_model: Some(
-                    json!({ "shot": m.model.shot, "read": m.model.read, "model_error": m.model.model_error }),
-                ),
-            }
-        }
+    let m = match method {
+        Method::Debevec => MergeMethod::Debevec(MergeParams {
+            weight: weight.unwrap_or(Weight::Hat),
+            shared_weight,
+        }),
+        Method::Robertson => MergeMethod::Robertson(RobertsonMergeParams {
+            weight: weight.unwrap_or(Weight::Robertson),
+        }),
+        Method::NoiseOptimal => MergeMethod::NoiseOptimal(NoiseMergeParams::default()),
         Method::Mertens => {
             anyhow::bail!("mertens fuses pictures and makes no radiance map; use `hdrkit merge --method mertens`")
         }
-    })
+    };
+    Ok(hdrkit_merge::merge(stack, response, &m, masks, progress)?)
 }
 
 /// Exposure fusion: the frames need no times (EXIF or --times are used only to order them).
@@ -377,13 +336,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
     if let (Some(path), Some(var)) = (&a.uncertainty, &merged.variance) {
         let map = match a.uncertainty_kind {
             UncertaintyKind::Variance => var.clone(),
-            UncertaintyKind::Relative => {
-                let mut rel = var.clone();
-                for (r, &x) in rel.data_mut().iter_mut().zip(merged.radiance.data()) {
-                    *r = if x > 0.0 { r.sqrt() / x } else { f32::INFINITY };
-                }
-                rel
-            }
+            UncertaintyKind::Relative => merged.relative_error().expect("a variance map"),
         };
         hdrkit_io::write_radiance(path, &map)?;
         say(format!("wrote {}", path.display()));
@@ -418,7 +371,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         "pixels": rep.pixels,
         "clipped_high": rep.clipped_high,
         "clipped_low": rep.clipped_low,
-        "noise_model": merged.noise_model,
+        "noise_model": merged.noise_model.map(|m| json!({ "shot": m.shot, "read": m.read, "model_error": m.model_error })),
         "deghost": ghosts.as_ref().map(|g| json!({ "reference": g.reference, "rejected_pixels": g.rejected_pixels })),
         "calibration": calibration,
         "photometric": photometric_report,
