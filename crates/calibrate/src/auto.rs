@@ -38,10 +38,11 @@ pub struct AutoParams {
     /// full one.
     pub max_pixels: usize,
     /// Held-out frames per candidate, spread evenly over the bracket from the shortest to the
-    /// longest exposure (every frame when the stack has no more). Default 6: on the fidelity
-    /// benchmark's real stacks 4 folds let a single badly predicted frame decide (the Xie et al.
-    /// 135° stack: 33.7 dB against 36.3 dB with 6 or 8 folds); 6 are as good as 8 at 3/4 of the
-    /// cost.
+    /// longest exposure (every frame when the stack has no more). Default 6: more held-out frames
+    /// bring the score closer to the full leave-one-out it estimates, at a cost linear in their
+    /// number. On the fidelity benchmark's grid 4 and 6 choose equally well (median ratio to the
+    /// oracle 1.042 and 1.040); on the real stacks 4 let a single badly predicted frame decide
+    /// (the Xie et al. 135° stack: 33.7 dB, 36.3 with 6 or 8).
     pub folds: usize,
     /// Which values of a held-out frame are scored. Default 5..95 % of the code range.
     pub well: WellExposed,
@@ -115,8 +116,8 @@ impl AutoCalibration {
                 self.method.label()
             ),
             None => format!(
-                "{} (no candidate could be scored on every held-out frame; the first that \
-                 calibrates the whole stack)",
+                "{} (no candidate could predict any held-out frame; the first that calibrates \
+                 the whole stack)",
                 self.method.label()
             ),
             Some(i) => {
@@ -139,7 +140,7 @@ impl AutoCalibration {
                     best.calibration,
                     best.merge,
                     best.psnr_db.unwrap_or(f64::NAN),
-                    self.folds.len(),
+                    best.scored_folds,
                     others.join("; ")
                 )
             }

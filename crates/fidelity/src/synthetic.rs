@@ -109,19 +109,20 @@ impl Case {
 /// real cameras have: display gammas and sRGB (JPEG/PNG cameras), a filmic S-curve, sigmoids in
 /// log exposure with long toes and shoulders at several contrasts and positions (film, camera
 /// picture styles), a linear sensor on a black pedestal (raw data), a logarithmic sensor.
-pub fn families() -> Vec<(&'static str, Curve, u16)> {
+/// The third field says whether the sensor has a black pedestal.
+pub fn families() -> Vec<(&'static str, Curve, bool)> {
     let sig = |contrast, centre| Curve::Sigmoid { contrast, centre };
     vec![
-        ("srgb", Curve::Srgb, 0),
-        ("gamma 1.8", Curve::Gamma(1.8), 0),
-        ("gamma 2.2", Curve::Gamma(2.2), 0),
-        ("gamma 2.6", Curve::Gamma(2.6), 0),
-        ("filmic", Curve::Filmic(1.6), 0),
-        ("sigmoid long toe", sig(0.8, 4.0), 0),
-        ("sigmoid steep", sig(2.0, 2.0), 0),
-        ("sigmoid low shoulder", sig(1.2, 1.0), 0),
-        ("linear pedestal", Curve::Linear, 1),
-        ("log sensor", Curve::Log(14.0), 0),
+        ("srgb", Curve::Srgb, false),
+        ("gamma 1.8", Curve::Gamma(1.8), false),
+        ("gamma 2.2", Curve::Gamma(2.2), false),
+        ("gamma 2.6", Curve::Gamma(2.6), false),
+        ("filmic", Curve::Filmic(1.6), false),
+        ("sigmoid long toe", sig(0.8, 4.0), false),
+        ("sigmoid steep", sig(2.0, 2.0), false),
+        ("sigmoid low shoulder", sig(1.2, 1.0), false),
+        ("linear pedestal", Curve::Linear, true),
+        ("log sensor", Curve::Log(14.0), false),
     ]
 }
 
@@ -145,7 +146,7 @@ pub fn grid(size: GridSize) -> Vec<Case> {
     let mut rng = Pcg64Mcg::seed_from_u64(2026);
     let mut out = Vec::new();
     let mut k = 0usize;
-    for (family, curve, black) in families() {
+    for (family, curve, pedestal) in families() {
         for &bits in depths {
             for _ in 0..per {
                 // Cycle the discrete dimensions so that every value occurs; draw the rest.
@@ -159,7 +160,7 @@ pub fn grid(size: GridSize) -> Vec<Case> {
                 let n = n
                     .min(((scene_stops + 8.0) / spacing).floor() as usize + 1)
                     .max(3);
-                let mut steps: Vec<f64> = (1..n)
+                let steps: Vec<f64> = (1..n)
                     .map(|_| {
                         if uneven {
                             spacing * rng.random_range(0.6..=1.4)
@@ -168,8 +169,7 @@ pub fn grid(size: GridSize) -> Vec<Case> {
                         }
                     })
                     .collect();
-                steps.iter_mut().for_each(|s| *s = s.max(0.3));
-                let black_code = if black > 0 {
+                let black_code = if pedestal {
                     // A pedestal of about 1/16 of the range, as raw files carry (64 of 1023,
                     // 256 of 4095, 1024 of 16383), at least one code.
                     ((1u32 << bits) / 16).max(1) as u16

@@ -170,8 +170,8 @@ pub fn merge_noise_optimal(
     let model = match params.noise {
         NoiseSource::Given(m) => m,
         NoiseSource::Fit => {
-            // A first sensor model from the scatter around the first estimate, then twice:
-            // merge with it and refit everything to leave-one-out residuals.
+            // A first sensor model from the scatter around the first estimate, then refitted
+            // twice to leave-one-out residuals (each refit re-weights at the sampled values).
             let mut m = fit_noise_model(stack, &tables, &estimate, masks);
             for _ in 0..2 {
                 m = fit_loo(stack, &tables, &estimate, m, masks);

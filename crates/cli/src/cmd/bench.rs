@@ -22,7 +22,7 @@ pub enum What {
     /// exposures 0.5-3 stops apart, JPEG frames, scenes of 8-25 stops), the median relative
     /// error against the truth divided by the oracle's (true response and noise model); on every
     /// real stack in the shared data, the mean leave-one-out prediction PSNR, OpenCV's pipeline
-    /// beside hdrkit's. Prints a Markdown table (--json: the whole report). About ten minutes on
+    /// beside hdrkit's. Prints a Markdown table (--json: the whole report). About four minutes on
     /// two cores; --quick runs a 20-camera grid.
     ///
     /// Example: hdrkit --json bench fidelity > fidelity.json
@@ -60,26 +60,15 @@ fn fidelity(ctx: &Ctx, a: FidelityArgs) -> Result<()> {
     let data = if a.synthetic_only {
         None
     } else {
-        let d = a.data.clone().or_else(|| {
-            std::env::var_os("HDRKIT_DATA")
-                .map(PathBuf::from)
-                .or_else(|| {
-                    Some(PathBuf::from(concat!(
-                        env!("CARGO_MANIFEST_DIR"),
-                        "/../../../shared/data"
-                    )))
-                })
-        });
-        match d {
-            Some(d) if d.is_dir() => Some(d),
-            Some(d) => {
-                say(format!(
-                    "no shared data at {}: real stacks skipped",
-                    d.display()
-                ));
-                None
-            }
-            None => None,
+        let d = a.data.clone().unwrap_or_else(hdrkit_core::testdata::root);
+        if d.is_dir() {
+            Some(d)
+        } else {
+            say(format!(
+                "no shared data at {}: real stacks skipped",
+                d.display()
+            ));
+            None
         }
     };
     let grid = if a.real_only {
