@@ -69,3 +69,63 @@ fn noise_optimal_merge_beats_debevec_and_finds_the_sensor_noise() {
         "{fitted:?} vs {shot_true}"
     );
 }
+
+/// The shared-pass leave-one-out estimates against merging the stack without each frame: equal
+/// where the weights do not depend on the estimate's noise (a noiseless camera), and within a
+/// fraction of the noise where they do.
+#[test]
+fn leave_one_out_matches_merging_without_the_frame() {
+    use hdrkit::merge::{leave_one_out, NoiseModel, NoiseSource};
+    let truth = Scene::Window.render(160, 120, 3).unwrap();
+    let times: Vec<f64> = (0..7).map(|i| 2f64.powi(i - 5)).collect();
+    let model = NoiseModel {
+        shot: 1e-3,
+        read: 2e-3,
+        model_error: 0.01,
+    };
+    let params = NoiseMergeParams {
+        noise: NoiseSource::Given(model),
+        ..NoiseMergeParams::default()
+    };
+    let held = [0, 3, 6];
+    for (camera, tolerance) in [
+        (Camera::noiseless(Curve::Srgb, 8), 1e-4),
+        (
+            Camera {
+                seed: 3,
+                ..Camera::default()
+            },
+            0.01,
+        ),
+    ] {
+        let stack = camera.stack(&truth, &times).unwrap();
+        let response = camera.inverse_response(3).unwrap();
+        let (used, maps) = leave_one_out(&stack, &response, &params, &held).unwrap();
+        assert_eq!(used, model);
+        for (&k, map) in held.iter().zip(&maps) {
+            let sub = stack.without(k).unwrap();
+            let direct =
+                merge_noise_optimal(&sub, &response, &params, None, &hdrkit::core::no_progress)
+                    .unwrap()
+                    .radiance;
+            let mut diffs: Vec<f32> = map
+                .data()
+                .iter()
+                .zip(direct.data())
+                .map(|(a, b)| (a - b).abs() / b.abs().max(1e-6))
+                .collect();
+            diffs.sort_by(f32::total_cmp);
+            let median = diffs[diffs.len() / 2];
+            let p99 = diffs[diffs.len() * 99 / 100];
+            eprintln!("frame {k}: median relative difference {median:.2e}, 99th {p99:.2e}");
+            assert!(median <= tolerance as f32 && p99 <= 10.0 * tolerance as f32);
+        }
+    }
+    assert!(leave_one_out(
+        &Camera::default().stack(&truth, &times).unwrap(),
+        &Camera::default().inverse_response(3).unwrap(),
+        &params,
+        &[7]
+    )
+    .is_err());
+}

@@ -17,13 +17,19 @@ pub(crate) struct Fallback<'a> {
 impl<'a> Fallback<'a> {
     /// The policy for `stack`, with `lin[c][z]` = f⁻¹ of code z in channel c.
     pub fn new(stack: &'a ExposureStack, lin: &'a [Vec<f32>]) -> Self {
+        Self::of_frames(stack, lin, None)
+    }
+
+    /// The policy for `stack` without frame `skip` (a leave-one-out merge).
+    pub fn excluding(stack: &'a ExposureStack, lin: &'a [Vec<f32>], skip: usize) -> Self {
+        Self::of_frames(stack, lin, Some(skip))
+    }
+
+    fn of_frames(stack: &'a ExposureStack, lin: &'a [Vec<f32>], skip: Option<usize>) -> Self {
         let t = stack.times();
-        let shortest = (0..t.len())
-            .min_by(|&a, &b| t[a].total_cmp(&t[b]))
-            .unwrap_or(0);
-        let longest = (0..t.len())
-            .max_by(|&a, &b| t[a].total_cmp(&t[b]))
-            .unwrap_or(0);
+        let kept = || (0..t.len()).filter(|&j| Some(j) != skip || t.len() == 1);
+        let shortest = kept().min_by(|&a, &b| t[a].total_cmp(&t[b])).unwrap_or(0);
+        let longest = kept().max_by(|&a, &b| t[a].total_cmp(&t[b])).unwrap_or(0);
         Fallback {
             lin,
             levels: stack.levels(),

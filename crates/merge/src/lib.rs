@@ -28,5 +28,7 @@ pub use error::{MergeError, Result};
 pub use fallback::clipping_mask;
 pub use mertens::{fuse_mertens, fuse_mertens_images, mertens_weights, MertensParams};
 pub use method::{merge, MergeMethod, Merged};
-pub use noise::{merge_noise_optimal, NoiseMerge, NoiseMergeParams, NoiseModel, NoiseSource};
+pub use noise::{
+    leave_one_out, merge_noise_optimal, NoiseMerge, NoiseMergeParams, NoiseModel, NoiseSource,
+};
 pub use robertson::{merge_robertson, merge_robertson_masked, RobertsonMergeParams};

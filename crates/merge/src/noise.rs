@@ -91,6 +91,9 @@ struct NoiseTables {
     /// Taper of each code's weight: 1 inside the code range, falling smoothly to 0 towards the
     /// clipped top code and towards the lowest code with a positive f⁻¹.
     taper: Vec<Vec<f32>>,
+    /// `[f⁻¹, quantisation variance, taper]` per channel and code, side by side for the
+    /// weighted passes (one lookup per value instead of three).
+    entry: Vec<Vec<[f32; 3]>>,
 }
 
 /// Width of the weight taper at each end of the code range, as a fraction of the range: about
@@ -113,9 +116,9 @@ impl NoiseTables {
             .resample(stack.bits())?
             .with_channels(stack.channels())?;
         let levels = stack.levels();
-        let mut lin = Vec::new();
-        let mut quant = Vec::new();
-        let mut taper = Vec::new();
+        let mut lin: Vec<Vec<f32>> = Vec::new();
+        let mut quant: Vec<Vec<f32>> = Vec::new();
+        let mut taper: Vec<Vec<f32>> = Vec::new();
         let width = TAPER * (levels - 1) as f64;
         for t in r.tables() {
             let first = t.iter().position(|&v| v > 0.0).unwrap_or(levels - 1) as f64;
@@ -142,8 +145,16 @@ impl NoiseTables {
                     .collect(),
             );
         }
+        let entry = (0..lin.len())
+            .map(|c| {
+                (0..levels)
+                    .map(|z| [lin[c][z], quant[c][z], taper[c][z]])
+                    .collect()
+            })
+            .collect();
         Ok(NoiseTables {
             levels,
+            entry,
             lin,
             quant,
             taper,
@@ -159,26 +170,12 @@ pub fn merge_noise_optimal(
     masks: Option<&[Image<u8>]>,
     progress: hdrkit_core::Progress<'_>,
 ) -> Result<NoiseMerge> {
-    check_masks(stack, masks)?;
-    let tables = NoiseTables::new(stack, response)?;
-    let first = MergeParams {
-        weight: Weight::Hat,
-        shared_weight: false,
-    };
-    let (mut estimate, report) =
-        merge_debevec_masked(stack, response, &first, masks, &hdrkit_core::no_progress)?;
-    let model = match params.noise {
-        NoiseSource::Given(m) => m,
-        NoiseSource::Fit => {
-            // A first sensor model from the scatter around the first estimate, then refitted
-            // twice to leave-one-out residuals (each refit re-weights at the sampled values).
-            let mut m = fit_noise_model(stack, &tables, &estimate, masks);
-            for _ in 0..2 {
-                m = fit_loo(stack, &tables, &estimate, m, masks);
-            }
-            m
-        }
-    };
+    let Start {
+        tables,
+        mut estimate,
+        report,
+        model,
+    } = start(stack, response, params, masks)?;
     let mut variance = Image::<f32>::new(stack.width(), stack.height(), stack.channels());
     let passes = params.passes.max(1);
     for pass in 0..passes {
@@ -196,6 +193,143 @@ pub fn merge_noise_optimal(
     })
 }
 
+/// What every noise-optimal merge starts from.
+struct Start {
+    tables: NoiseTables,
+    /// Debevec's hat-weighted estimate.
+    estimate: Radiance,
+    report: MergeReport,
+    model: NoiseModel,
+}
+
+fn start(
+    stack: &ExposureStack,
+    response: &Response,
+    params: &NoiseMergeParams,
+    masks: Option<&[Image<u8>]>,
+) -> Result<Start> {
+    check_masks(stack, masks)?;
+    let tables = NoiseTables::new(stack, response)?;
+    let first = MergeParams {
+        weight: Weight::Hat,
+        shared_weight: false,
+    };
+    let (estimate, report) =
+        merge_debevec_masked(stack, response, &first, masks, &hdrkit_core::no_progress)?;
+    let model = match params.noise {
+        NoiseSource::Given(m) => m,
+        NoiseSource::Fit => {
+            // A first sensor model from the scatter around the first estimate, then refitted
+            // twice to leave-one-out residuals (each refit re-weights at the sampled values).
+            let mut m = fit_noise_model(stack, &tables, &estimate, masks);
+            for _ in 0..2 {
+                m = fit_loo(stack, &tables, &estimate, m, masks);
+            }
+            m
+        }
+    };
+    Ok(Start {
+        tables,
+        estimate,
+        report,
+        model,
+    })
+}
+
+/// Leave-one-out estimates for exposure prediction: for each frame k of `held`, the
+/// noise-optimal estimate of the radiance from every frame but k, as [`merge_noise_optimal`]
+/// would merge `stack` without k — except that the noise model is fitted (or given) once for the
+/// whole stack and the weights of the last pass are evaluated at the all-frames estimate, so all
+/// of them cost about one merge. Values that no other frame sees usably take the merge's bound
+/// from the other frames (see [`MergeReport`]). Also returns the noise model.
+pub fn leave_one_out(
+    stack: &ExposureStack,
+    response: &Response,
+    params: &NoiseMergeParams,
+    held: &[usize],
+) -> Result<(NoiseModel, Vec<Radiance>)> {
+    if let Some(&k) = held.iter().find(|&&k| k >= stack.len()) {
+        return Err(hdrkit_core::CoreError::Stack(format!(
+            "held-out frame {k} is not in a stack of {} frames",
+            stack.len()
+        ))
+        .into());
+    }
+    let Start {
+        tables,
+        mut estimate,
+        model,
+        ..
+    } = start(stack, response, params, None)?;
+    for _ in 1..params.passes.max(1) {
+        estimate = weighted_pass(stack, &tables, &estimate, model, None).0;
+    }
+    let (w, h, ch) = (stack.width(), stack.height(), stack.channels());
+    let row_len = w * ch;
+    let times: Vec<f32> = stack.times().iter().map(|&t| t as f32).collect();
+    let noise = model_terms(model);
+    let fallbacks: Vec<Fallback> = held
+        .iter()
+        .map(|&k| Fallback::excluding(stack, &tables.lin, k))
+        .collect();
+    let mut outs: Vec<Radiance> = held.iter().map(|_| Image::new(w, h, ch)).collect();
+    // Row by row: the sums over every frame, each held-out frame's share kept aside, then
+    // (Σ − share) per held-out frame.
+    let mut rows: Vec<Vec<&mut [f32]>> = (0..h).map(|_| Vec::new()).collect();
+    for out in &mut outs {
+        for (y, r) in out.data_mut().chunks_mut(row_len).enumerate() {
+            rows[y].push(r);
+        }
+    }
+    rows.into_par_iter().enumerate().for_each_init(
+        || {
+            (
+                vec![[0f32; 3]; row_len],
+                vec![[0f32; 3]; row_len],
+                vec![vec![[0f32; 3]; row_len]; held.len()],
+            )
+        },
+        |(total, frame_acc, shares), (y, mut out_rows)| {
+            total.fill([0.0; 3]);
+            let est = estimate.row(y);
+            for (j, frame) in stack.frames().iter().enumerate() {
+                frame_acc.fill([0.0; 3]);
+                let args = (est, times[j], noise, None);
+                match row(&frame.image, y) {
+                    RowRef::U8(r) => accumulate(r, ch, &tables, args, frame_acc),
+                    RowRef::U16(r) => accumulate(r, ch, &tables, args, frame_acc),
+                }
+                for (t, a) in total.iter_mut().zip(frame_acc.iter()) {
+                    t[0] += a[0];
+                    t[1] += a[1];
+                }
+                if let Some(i) = held.iter().position(|&k| k == j) {
+                    shares[i].copy_from_slice(frame_acc);
+                }
+            }
+            for ((out_row, share), fallback) in
+                out_rows.iter_mut().zip(shares.iter()).zip(&fallbacks)
+            {
+                let rest = |k: usize| total[k][1] - share[k][1];
+                for (k, o) in out_row.iter_mut().enumerate() {
+                    *o = (total[k][0] - share[k][0]) / rest(k).max(f32::MIN_POSITIVE);
+                }
+                fallback.apply(out_row, |k| rest(k) > 0.0, ch, y);
+            }
+        },
+    );
+    Ok((model, outs))
+}
+
+/// `[shot, read², ε²]` of `model` for the kernels.
+fn model_terms(model: NoiseModel) -> [f32; 3] {
+    [
+        model.shot as f32,
+        (model.read * model.read) as f32,
+        (model.model_error * model.model_error) as f32,
+    ]
+}
+
 /// One refinement: weights from the noise model at the current estimate.
 fn weighted_pass(
     stack: &ExposureStack,
@@ -207,8 +341,7 @@ fn weighted_pass(
     let (w, ch) = (stack.width(), stack.channels());
     let row_len = w * ch;
     let times: Vec<f32> = stack.times().iter().map(|&t| t as f32).collect();
-    let (shot, read2) = (model.shot as f32, (model.read * model.read) as f32);
-    let eps2 = (model.model_error * model.model_error) as f32;
+    let noise = model_terms(model);
     let fallback = Fallback::new(stack, &t.lin);
     let mut out = Image::<f32>::new(w, stack.height(), ch);
     let mut var = Image::<f32>::new(w, stack.height(), ch);
@@ -224,7 +357,7 @@ fn weighted_pass(
                 let est = estimate.row(y);
                 for (j, frame) in stack.frames().iter().enumerate() {
                     let mask = masks.map(|m| m[j].row(y));
-                    let args = (est, times[j], [shot, read2, eps2], mask);
+                    let args = (est, times[j], noise, mask);
                     match row(&frame.image, y) {
                         RowRef::U8(r) => accumulate(r, ch, t, args, acc),
                         RowRef::U16(r) => accumulate(r, ch, t, args, acc),
@@ -271,14 +404,12 @@ fn accumulate<T: Code>(
             continue;
         }
         let shared = pixel_taper(px, t);
-        for (c, ((&z, a), &x)) in px.iter().zip(a.iter_mut()).zip(xs).enumerate() {
-            let z = z.index();
-            let q = t.quant[c][z];
-            let tau = channel_taper(shared, t.taper[c][z]);
+        for (((&z, a), &x), e) in px.iter().zip(a.iter_mut()).zip(xs).zip(&t.entry) {
+            let [v, q, own] = e[z.index()];
+            let tau = channel_taper(shared, own);
             if q < 0.0 || tau <= 0.0 {
                 continue;
             }
-            let v = t.lin[c][z];
             let p = (x * time).max(0.0);
             // A tiny relative floor keeps noise-free (synthetic) data finite.
             let var = (shot * p + read2 + eps2 * p * p + q).max(1e-12 * v * v + f32::MIN_POSITIVE);
@@ -297,8 +428,8 @@ fn accumulate<T: Code>(
 #[inline]
 fn pixel_taper<T: Code>(px: &[T], t: &NoiseTables) -> f32 {
     px.iter()
-        .enumerate()
-        .map(|(c, z)| t.taper[c][z.index()])
+        .zip(&t.entry)
+        .map(|(z, e)| e[z.index()][2])
         .fold(1.0, f32::min)
 }
 
