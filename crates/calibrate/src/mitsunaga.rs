@@ -31,8 +31,9 @@
 //! relative error `ε / ν` and R² (see [`OrderFit::r2`]). The orders are nested, so the relative
 //! error can only fall with N; the chosen order is the lowest after which neither of the next two
 //! orders lowers it by [`MitsunagaParams::order_tolerance`] (2 %) or more, among the orders whose
-//! curve is physically valid (positive and non-decreasing over the sampled codes; an order that
-//! bends back is reported in `skipped_orders`). Past the true order of a polynomial response the
+//! curve is the most camera-like there is: positive, non-decreasing and bending once at most
+//! over the sampled codes, else positive and non-decreasing, else any (an order passed over is
+//! reported in `skipped_orders`, with why). Past the true order of a polynomial response the
 //! error falls only by fitting noise and small systematic effects; on 8-bit data those effects
 //! keep paying a little up to the highest order, and the highest orders are the ones that turn
 //! over near the ends.
@@ -311,23 +312,17 @@ pub fn calibrate_mitsunaga(
     if fits.is_empty() {
         return Err(last_error.expect("an order was tried"));
     }
-    // Selection runs over the physically valid fits only (positive, non-decreasing over the
-    // codes the samples span): a higher order that lowers the error by bending the curve back
-    // is fitting noise and clipping effects, not the camera. All fits if none is valid.
-    let valid: Vec<usize> = (0..fits.len())
-        .filter(|&i| is_physical(&fits[i].1, p.code_range))
+    // Selection runs over the fits of the most camera-like shape there is (see [`Shape`]): a
+    // higher order that lowers the error by bending the curve back is fitting noise, clipping
+    // effects and the frames' processing, not the camera.
+    let shapes: Vec<Shape> = fits.iter().map(|f| shape(&f.1, p.code_range)).collect();
+    let best_shape = shapes.iter().copied().max().expect("an order was fitted");
+    let pool: Vec<usize> = (0..fits.len())
+        .filter(|&i| shapes[i] == best_shape)
         .collect();
-    let pool: Vec<usize> = if valid.is_empty() {
-        (0..fits.len()).collect()
-    } else {
-        valid
-    };
     for (i, (f, _)) in fits.iter().enumerate() {
-        if !pool.contains(&i) {
-            skipped.push((
-                f.order,
-                "not positive and non-decreasing over the sampled codes".into(),
-            ));
+        if shapes[i] != best_shape {
+            skipped.push((f.order, shapes[i].why().into()));
         }
     }
     let chosen = pool[select_order(
@@ -397,20 +392,83 @@ fn select_order(rel: &[f64], tol: f64) -> usize {
         .unwrap_or(rel.len() - 1)
 }
 
-/// Whether every channel's polynomial (Legendre coefficients on normalised codes) is positive and
-/// non-decreasing over `range` (checked on 512 points).
-fn is_physical(legendre: &[Vec<f64>], range: [f64; 2]) -> bool {
+/// How camera-like a fit's curves are over the sampled codes, from worst to best.
+///
+/// A camera's inverse response is positive and non-decreasing, and bends once at most: convex
+/// for a gamma or sRGB encoding, an S for a film-like curve with a toe and a shoulder (one
+/// inflection), straight for a linear sensor. A fit that bends back and forth follows the
+/// particular frames' processing and noise instead — on frobisher's JPEGs the order-10 fit lowered
+/// the pairs' error 16-fold against order 5 and doubled the chroma noise along the clip contours
+/// against orders 3–7. Curvature below [`FLAT`] of a parabola's over the same rise counts as
+/// straight, so a nearly linear sensor's small ripples are not taken for bends.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+enum Shape {
+    /// Not positive, or decreasing somewhere.
+    Unphysical,
+    /// Positive and non-decreasing, but with more than one inflection.
+    Wavy,
+    /// Positive, non-decreasing, at most one inflection.
+    CameraLike,
+}
+
+impl Shape {
+    fn why(self) -> &'static str {
+        match self {
+            Shape::Unphysical => "not positive and non-decreasing over the sampled codes",
+            Shape::Wavy => "bends more than once over the sampled codes",
+            Shape::CameraLike => "",
+        }
+    }
+}
+
+/// The [`Shape`] of every channel's polynomial (Legendre coefficients on normalised codes) over
+/// `range` (checked on 512 points): the worst channel's.
+fn shape(legendre: &[Vec<f64>], range: [f64; 2]) -> Shape {
     const POINTS: usize = 512;
-    legendre.iter().all(|a| {
-        let mut last = 0.0;
-        (0..=POINTS).all(|k| {
-            let m = range[0] + (range[1] - range[0]) * k as f64 / POINTS as f64;
-            let v = eval_legendre(a, m);
-            let ok = v.is_finite() && v > 0.0 && v >= last;
-            last = v;
-            ok
+    legendre
+        .iter()
+        .map(|a| {
+            let v: Vec<f64> = (0..=POINTS)
+                .map(|k| {
+                    let m = range[0] + (range[1] - range[0]) * k as f64 / POINTS as f64;
+                    eval_legendre(a, m)
+                })
+                .collect();
+            if !(v.iter().all(|x| x.is_finite() && *x > 0.0) && v.windows(2).all(|w| w[1] >= w[0]))
+            {
+                Shape::Unphysical
+            } else if inflections(&v) > 1 {
+                Shape::Wavy
+            } else {
+                Shape::CameraLike
+            }
         })
-    })
+        .min()
+        .unwrap_or(Shape::Unphysical)
+}
+
+/// Curvature below this fraction of a parabola's rising over the same range counts as none
+/// (see [`Shape`]).
+pub const FLAT: f64 = 0.01;
+
+/// Sign changes of the second difference of `v` (equally spaced samples), ignoring curvature
+/// below [`FLAT`] of the parabola's that rises from `v`'s first value to its last.
+fn inflections(v: &[f64]) -> usize {
+    let d2: Vec<f64> = v.windows(3).map(|w| w[2] - 2.0 * w[1] + w[0]).collect();
+    let n = (v.len().max(2) - 1) as f64;
+    let floor = FLAT * 2.0 * (v[v.len() - 1] - v[0]).abs() / (n * n);
+    let mut signs = d2.iter().filter(|x| x.abs() > floor).map(|x| x.signum());
+    let Some(mut last) = signs.next() else {
+        return 0;
+    };
+    let mut changes = 0;
+    for s in signs {
+        if s != last {
+            changes += 1;
+            last = s;
+        }
+    }
+    changes
 }
 
 /// Orders beyond a candidate that order selection checks.
@@ -830,6 +888,28 @@ fn legendre_to_monomial(a: &[f64]) -> Vec<f64> {
         }
     }
     c
+}
+
+#[cfg(test)]
+mod shape_tests {
+    use super::*;
+
+    #[test]
+    fn camera_curves_bend_once_at_most_and_ripples_are_counted() {
+        let on =
+            |f: &dyn Fn(f64) -> f64| (0..=512).map(|k| f(k as f64 / 512.0)).collect::<Vec<_>>();
+        assert_eq!(inflections(&on(&|m| m)), 0);
+        assert_eq!(inflections(&on(&|m| m.powf(2.2))), 0);
+        // A film-like S: one inflection.
+        assert_eq!(
+            inflections(&on(&|m| 1.0 / (1.0 + (-8.0 * (m - 0.5)).exp()))),
+            1
+        );
+        // A ripple under 1 % of a parabola's curvature on a straight line is not a bend ...
+        assert_eq!(inflections(&on(&|m| m + 1e-7 * (40.0 * m).sin())), 0);
+        // ... a visible one is, every time it turns.
+        assert!(inflections(&on(&|m| m.powf(2.2) + 1e-2 * (30.0 * m).sin())) >= 4);
+    }
 }
 
 #[cfg(test)]
