@@ -6,29 +6,34 @@
 //! S-curves, Robertson's per-level means are noisy where few pixels see a level and ambiguous on
 //! wide equal-ratio brackets, Mitsunaga's polynomial cannot follow a film's shoulder. What a user
 //! can check without a reference is leave-one-out exposure prediction (`hdrkit check-stack`):
-//! calibrate and merge without frame k, re-expose the map to t_k through the recovered response,
-//! compare with the real frame over its well-exposed values. [`calibrate_auto`] does exactly that
-//! on a subsampled copy of the stack (every s-th pixel in both directions, so the cost stays a
-//! small multiple of one calibration), for a few held-out frames spread over the bracket, and
-//! then calibrates the whole stack with the winner. Each candidate's score is reported.
+//! merge without frame k, re-expose the map to t_k through the recovered response, compare with
+//! the real frame over its well-exposed values. [`calibrate_auto`] fits each candidate once to a
+//! subsampled copy of the stack (every s-th pixel in both directions), predicts a few held-out
+//! frames spread over the bracket from the others (one shared merge pass for all of them,
+//! [`leave_one_out`]), keeps the earliest candidate the held-out frames cannot tell from the best
+//! (the one-standard-error rule), and calibrates the whole stack with it. Each candidate's score
+//! is reported.
 
 use crate::error::{CalibrateError, Result};
 use crate::method::{calibrate, Calibration, Method};
 use crate::{DebevecParams, MitsunagaParams, RobertsonParams};
-use hdrkit_core::{CodeData, CodeImage, ExposureStack, Frame};
+use hdrkit_core::{CodeData, CodeImage, ExposureStack, Frame, Radiance, Response};
 use hdrkit_evaluate::{compare_codes, reexpose, WellExposed};
-use hdrkit_merge::{merge, MergeMethod};
+use hdrkit_merge::{leave_one_out, merge, MergeMethod};
 
 /// Parameters of [`calibrate_auto`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct AutoParams {
-    /// The response recoveries tried. Default: Mitsunaga–Nayar, Debevec at λ 100 (its default),
-    /// 30 and 10 — the smoothness a curve needs depends on the camera (strong S-curves and sparse
-    /// brackets want less) — and Robertson, each with its defaults. The first is also the
-    /// fallback when the stack is too short to score (two frames): Mitsunaga–Nayar, the single
-    /// recovery with the lowest median error and the fewest cameras more than 10 % above the
-    /// oracle on the fidelity benchmark's grid (docs/RESULTS.md).
+    /// The response recoveries tried, in the order of preference when the held-out frames cannot
+    /// tell them apart ([`AutoParams::tolerance`]): from the strongest prior to the weakest.
+    /// Default: Debevec at λ 100 (its default), 30 and 10 — the smoothness a curve needs
+    /// depends on the camera (strong S-curves and sparse brackets want less) — then
+    /// Mitsunaga–Nayar and Robertson, each with its defaults.
     pub candidates: Vec<Method>,
+    /// The recovery used when the stack is too short to score (two frames). Default
+    /// Mitsunaga–Nayar, the single recovery with the lowest median error and the fewest cameras
+    /// more than 10 % above the oracle on the fidelity benchmark's grid (docs/RESULTS.md).
+    pub fallback: Method,
     /// The merges each response is scored with. Default: the noise-optimal merge only (the merge
     /// hdrkit uses by default); pass several to let the stack choose its merge too.
     pub merges: Vec<MergeMethod>,
@@ -38,14 +43,17 @@ pub struct AutoParams {
     /// full one.
     pub max_pixels: usize,
     /// Held-out frames per candidate, spread evenly over the bracket from the shortest to the
-    /// longest exposure (every frame when the stack has no more). Default 6: more held-out frames
-    /// bring the score closer to the full leave-one-out it estimates, at a cost linear in their
-    /// number. On the fidelity benchmark's grid 4 and 6 choose equally well (median ratio to the
-    /// oracle 1.042 and 1.040); on the real stacks 4 let a single badly predicted frame decide
-    /// (the Xie et al. 135° stack: 33.7 dB, 36.3 with 6 or 8).
+    /// longest exposure (every frame when the stack has no more). Default 6: on the fidelity
+    /// benchmark 16 chose the same on the grid (74 of 100 cameras within 10 % of the oracle,
+    /// median ratio 1.027) and on every real stack; with 4, under the earlier scoring, a single
+    /// badly predicted frame decided the Xie et al. 135° stack.
     pub folds: usize,
     /// Which values of a held-out frame are scored. Default 5..95 % of the code range.
     pub well: WellExposed,
+    /// How many standard errors of the paired per-frame difference an earlier candidate may
+    /// trail the best by and still be chosen (0: always the best mean). Default 1, the
+    /// one-standard-error rule.
+    pub tolerance: f64,
 }
 
 impl Default for AutoParams {
@@ -64,10 +72,12 @@ impl Default for AutoParams {
                 }),
                 Method::Robertson(RobertsonParams::default()),
             ],
+            fallback: Method::Mitsunaga(MitsunagaParams::default()),
             merges: vec![MergeMethod::default()],
             max_pixels: 40_000,
             folds: 6,
             well: WellExposed::default(),
+            tolerance: 1.0,
         }
     }
 }
@@ -212,13 +222,13 @@ fn fold_frames(stack: &ExposureStack, folds: usize) -> Vec<usize> {
 }
 
 /// Chooses the response recovery (and, with several `merges`, the merge) that predicts the
-/// stack's own held-out frames best, then calibrates the whole stack with it. `progress`
-/// receives (scored fits, fits to score).
+/// stack's own held-out frames best (see [`AutoParams::tolerance`]), then calibrates the whole
+/// stack with it. `progress` receives (candidates scored, candidates).
 ///
-/// Stacks of two frames cannot be scored: the first candidate is used. A candidate that cannot
-/// predict some held-out frame (it cannot calibrate without it) is reported and ranks below every
-/// candidate that predicts more frames; if none predicts any, the first candidate that calibrates
-/// the whole stack is used.
+/// Stacks of two frames cannot be scored: the fallback is used. A candidate that cannot
+/// predict some held-out frame (or cannot calibrate the copy at all) is reported and ranks below
+/// every candidate that predicts more frames; if none predicts any, the first candidate that
+/// calibrates the whole stack is used.
 pub fn calibrate_auto(
     stack: &ExposureStack,
     params: &AutoParams,
@@ -241,11 +251,11 @@ pub fn calibrate_auto(
     } else {
         Vec::new()
     };
-    let first = &params.candidates[0];
     if folds.is_empty() {
+        let fallback = &params.fallback;
         return Ok(AutoCalibration {
-            calibration: calibrate(stack, first, &hdrkit_core::no_progress)?,
-            method: first.clone(),
+            calibration: calibrate(stack, fallback, &hdrkit_core::no_progress)?,
+            method: fallback.clone(),
             merge: params.merges[0].clone(),
             scores: Vec::new(),
             chosen: None,
@@ -266,83 +276,112 @@ pub fn calibrate_auto(
             })
             .collect::<Result<Vec<_>>>()?,
     )?;
-    let total = (params.candidates.len() * folds.len()) as u64;
+    let total = params.candidates.len() as u64;
     let equal_ratio = equal_ratio_step(&stack.times());
-    let mut done = 0u64;
-    // Per candidate and merge: the PSNR summed over the folds it could score, how many those
-    // were, and the first failure.
+    // Per candidate and merge: the PSNR of each held-out frame it predicted and the first
+    // failure.
     #[derive(Clone)]
     struct Tally {
-        sum: f64,
-        scored: usize,
+        per_fold: Vec<Option<f64>>,
         failure: Option<String>,
     }
+    impl Tally {
+        fn record(&mut self, fold: usize, name: &str, score: std::result::Result<f64, String>) {
+            match score {
+                Ok(p) => self.per_fold[fold] = Some(p),
+                Err(e) => {
+                    self.failure.get_or_insert(format!("held-out {name}: {e}"));
+                }
+            }
+        }
+    }
     let empty = Tally {
-        sum: 0.0,
-        scored: 0,
+        per_fold: vec![None; folds.len()],
         failure: None,
     };
+    let none = &hdrkit_core::no_progress;
+    let refit = small.len() <= params.folds;
     let mut tallies = vec![vec![empty; params.merges.len()]; params.candidates.len()];
-    for &k in &folds {
-        let sub = small.without(k)?;
-        let held = &small.frames()[k];
-        for (c, method) in params.candidates.iter().enumerate() {
-            if let (Method::Robertson(_), Some(step)) = (method, equal_ratio) {
+    for (c, method) in params.candidates.iter().enumerate() {
+        progress(c as u64, total);
+        if let (Method::Robertson(_), Some(step)) = (method, equal_ratio) {
+            for t in &mut tallies[c] {
+                t.failure = Some(format!(
+                    "not tried: every exposure ratio is a power of 2^{step:.2}, where Robertson's \
+                     curve is ambiguous and prediction cannot show it"
+                ));
+            }
+            continue;
+        }
+        if refit {
+            // A short stack: every frame is a large share of the data, so each held-out frame
+            // is predicted by a fit that has not seen it.
+            for (i, &k) in folds.iter().enumerate() {
+                let held = &small.frames()[k];
+                let sub = small.without(k)?;
+                let fit = calibrate(&sub, method, none).map_err(|e| e.to_string());
+                for (m, merge_method) in params.merges.iter().enumerate() {
+                    let score = fit.as_ref().map_err(Clone::clone).and_then(|cal| {
+                        let merged = merge(&sub, &cal.response, merge_method, None, none)
+                            .map_err(|e| e.to_string())?;
+                        predict_psnr(&merged.radiance, &cal.response, held, params.well)
+                    });
+                    tallies[c][m].record(i, &held.name, score);
+                }
+            }
+            continue;
+        }
+        // Otherwise one fit per candidate on the whole copy: one frame among many barely moves
+        // a response fitted to tens of thousands of values, and refitting without each
+        // held-out frame costs a calibration per frame for no better choice on the fidelity
+        // grid or the real stacks (docs/RESULTS.md).
+        let fit = match calibrate(&small, method, none) {
+            Ok(fit) => fit,
+            Err(e) => {
                 for t in &mut tallies[c] {
-                    t.failure = Some(format!(
-                        "not tried: every exposure ratio is a power of 2^{step:.2}, where Robertson's \
-                         curve is ambiguous and prediction cannot show it"
-                    ));
+                    t.failure = Some(e.to_string());
                 }
                 continue;
             }
-            let fit = calibrate(&sub, method, &hdrkit_core::no_progress);
-            for (m, merge_method) in params.merges.iter().enumerate() {
-                let score = fit
-                    .as_ref()
-                    .map_err(|e| e.to_string())
-                    .and_then(|cal| predict_psnr(&sub, cal, merge_method, held, params.well));
-                let t = &mut tallies[c][m];
-                match score {
-                    Ok(p) => {
-                        t.sum += p;
-                        t.scored += 1;
-                    }
-                    Err(e) => {
-                        t.failure
-                            .get_or_insert(format!("held-out {}: {e}", held.name));
-                    }
+        };
+        for (m, merge_method) in params.merges.iter().enumerate() {
+            let t = &mut tallies[c][m];
+            let predictions = match held_out_maps(&small, &folds, &fit, merge_method) {
+                Ok(maps) => maps,
+                Err(e) => {
+                    t.failure = Some(e);
+                    continue;
                 }
+            };
+            for (i, (&k, radiance)) in folds.iter().zip(&predictions).enumerate() {
+                let held = &small.frames()[k];
+                t.record(
+                    i,
+                    &held.name,
+                    predict_psnr(radiance, &fit.response, held, params.well),
+                );
             }
-            done += 1;
-            progress(done, total);
         }
     }
-    // The winner: the most held-out frames predicted, then the best mean PSNR over them (a
-    // candidate that cannot calibrate without some frame is not excluded, but loses to one that
-    // can).
+    progress(total, total);
+    let flat: Vec<&Tally> = tallies.iter().flatten().collect();
+    let per_fold: Vec<Vec<Option<f64>>> = flat.iter().map(|t| t.per_fold.clone()).collect();
+    let best = choose(&per_fold, params.tolerance);
     let mut scores = Vec::new();
-    let mut best: Option<(usize, usize, usize, (usize, f64))> = None;
     for (c, method) in params.candidates.iter().enumerate() {
         for (m, merge_method) in params.merges.iter().enumerate() {
-            let t = &tallies[c][m];
-            let psnr_db = (t.scored > 0).then(|| t.sum / t.scored as f64);
-            if let Some(p) = psnr_db {
-                let key = (t.scored, p);
-                if best.is_none_or(|b| key.0 > b.3 .0 || (key.0 == b.3 .0 && key.1 > b.3 .1)) {
-                    best = Some((scores.len(), c, m, key));
-                }
-            }
+            let t = flat[c * params.merges.len() + m];
             scores.push(CandidateScore {
                 calibration: method.label(),
                 merge: merge_method.name().to_string(),
-                psnr_db,
-                scored_folds: t.scored,
+                psnr_db: mean_score(&t.per_fold),
+                scored_folds: t.per_fold.iter().flatten().count(),
                 failure: t.failure.clone(),
             });
         }
     }
-    let Some((chosen, c, m, _)) = best else {
+    let best = best.map(|i| (i, i / params.merges.len(), i % params.merges.len()));
+    let Some((chosen, c, m)) = best else {
         // Nothing could be scored (every candidate failed on every held-out frame): the first
         // candidate, in order, that calibrates the whole stack; the first one's error if none
         // does.
@@ -379,25 +418,81 @@ pub fn calibrate_auto(
     })
 }
 
-/// Merges `sub` through the calibration's response, re-exposes to the held-out frame's time and
-/// scores the prediction.
-fn predict_psnr(
-    sub: &ExposureStack,
+/// The mean of the scores present.
+fn mean_score(per_fold: &[Option<f64>]) -> Option<f64> {
+    let v: Vec<f64> = per_fold.iter().flatten().copied().collect();
+    (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+}
+
+/// The winner among candidates' per-fold scores (`None` where a candidate could not predict that
+/// held-out frame), in the order of preference: among those that predicted the most frames, the
+/// best mean — unless an earlier one trails it by at most `tolerance` standard errors of their
+/// paired difference over the frames both predicted, in which case the earliest such (the
+/// one-standard-error rule of cross-validation: a difference the folds cannot resolve does not
+/// overrule the stronger prior). `None` when nothing was scored.
+fn choose(per_fold: &[Vec<Option<f64>>], tolerance: f64) -> Option<usize> {
+    let count = |s: &[Option<f64>]| s.iter().flatten().count();
+    let most = per_fold.iter().map(|s| count(s)).max().filter(|&n| n > 0)?;
+    let eligible: Vec<usize> = (0..per_fold.len())
+        .filter(|&i| count(&per_fold[i]) == most)
+        .collect();
+    let mean = |i: usize| mean_score(&per_fold[i]).unwrap_or(f64::NEG_INFINITY);
+    let leader = eligible
+        .iter()
+        .copied()
+        .reduce(|a, b| if mean(b) > mean(a) { b } else { a })?;
+    eligible.into_iter().find(|&i| {
+        let d: Vec<f64> = per_fold[leader]
+            .iter()
+            .zip(&per_fold[i])
+            .filter_map(|(a, b)| Some(a.as_ref()? - b.as_ref()?))
+            .collect();
+        let n = d.len() as f64;
+        let mean_d = d.iter().sum::<f64>() / n.max(1.0);
+        let se = if d.len() >= 2 {
+            (d.iter().map(|x| (x - mean_d).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt()
+        } else {
+            0.0
+        };
+        i == leader || mean_d <= tolerance * se
+    })
+}
+
+/// Per held-out frame `folds[i]`, the radiance map merged from the other frames. The
+/// noise-optimal merge fits its noise model once to the whole copy and shares one pass over it
+/// between the held-out frames ([`leave_one_out`]); the other merges merge the copy without each.
+fn held_out_maps(
+    small: &ExposureStack,
+    folds: &[usize],
     cal: &Calibration,
     merge_method: &MergeMethod,
+) -> std::result::Result<Vec<Radiance>, String> {
+    let none = &hdrkit_core::no_progress;
+    match merge_method {
+        MergeMethod::NoiseOptimal(p) => leave_one_out(small, &cal.response, p, folds)
+            .map(|(_, maps)| maps)
+            .map_err(|e| e.to_string()),
+        other => folds
+            .iter()
+            .map(|&k| {
+                let sub = small.without(k).map_err(|e| e.to_string())?;
+                merge(&sub, &cal.response, other, None, none)
+                    .map(|m| m.radiance)
+                    .map_err(|e| e.to_string())
+            })
+            .collect(),
+    }
+}
+
+/// Re-exposes `radiance` to the held-out frame's time through `response` and scores the
+/// prediction.
+fn predict_psnr(
+    radiance: &Radiance,
+    response: &Response,
     held: &Frame,
     well: WellExposed,
 ) -> std::result::Result<f64, String> {
-    let merged = merge(
-        sub,
-        &cal.response,
-        merge_method,
-        None,
-        &hdrkit_core::no_progress,
-    )
-    .map_err(|e| e.to_string())?;
-    let predicted =
-        reexpose(&merged.radiance, &cal.response, held.time).map_err(|e| e.to_string())?;
+    let predicted = reexpose(radiance, response, held.time).map_err(|e| e.to_string())?;
     let p = compare_codes(&predicted, &held.image, well).map_err(|e| e.to_string())?;
     // A perfect prediction (noise-free data) scores as a very high but finite PSNR.
     Ok(p.psnr_db.min(200.0))
@@ -419,6 +514,22 @@ mod tests {
             .collect();
         let got: Vec<u16> = (0..12).map(|i| d.data().get(i)).collect();
         assert_eq!(got, want);
+    }
+
+    #[test]
+    fn the_earliest_candidate_the_folds_cannot_tell_from_the_best_wins() {
+        let s = |v: &[f64]| v.iter().map(|&x| Some(x)).collect::<Vec<_>>();
+        // The second is better on average, but by less than the scatter of the differences.
+        let noisy = vec![s(&[30.0, 34.0, 31.0]), s(&[31.0, 33.0, 32.5])];
+        assert_eq!(choose(&noisy, 1.0), Some(0));
+        assert_eq!(choose(&noisy, 0.0), Some(1));
+        // Consistently better by 0.5 dB on every frame: resolved, the second wins.
+        let clear = vec![s(&[30.0, 34.0, 31.0]), s(&[30.5, 34.5, 31.6])];
+        assert_eq!(choose(&clear, 1.0), Some(1));
+        // A candidate that predicts more frames beats a better one that predicts fewer.
+        let partial = vec![vec![Some(40.0), None, Some(40.0)], s(&[30.0, 30.0, 30.0])];
+        assert_eq!(choose(&partial, 1.0), Some(1));
+        assert_eq!(choose(&[vec![None, None]], 1.0), None);
     }
 
     #[test]

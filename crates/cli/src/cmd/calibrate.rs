@@ -46,7 +46,8 @@ pub struct Args {
 pub enum Method {
     /// The stack chooses: Debevec, Robertson and Mitsunaga-Nayar (with the options given) are
     /// each scored by leave-one-out prediction of the stack's own frames on a subsampled copy,
-    /// and the best calibrates the whole stack; every candidate's score is reported (--json).
+    /// and the best (the most conservative method when the frames cannot tell them apart)
+    /// calibrates the whole stack; every candidate's score is reported (--json).
     /// Robertson is not tried on brackets whose ratios are all powers of one ratio, where its
     /// curve is ambiguous. The default.
     Auto,
@@ -405,9 +406,8 @@ pub fn calibrate(
     let (chosen, cal, auto) = if method == Method::Auto {
         // The library's candidates, with the options given on the command line laid over each
         // (a --lambda replaces the Debevec variants' own smoothness weights).
-        let mut candidates = Vec::new();
-        for c in AutoParams::default().candidates {
-            candidates.push(match c {
+        let overlay = |c: hdrkit_calibrate::Method| -> Result<hdrkit_calibrate::Method> {
+            Ok(match c {
                 hdrkit_calibrate::Method::Debevec(p) => {
                     let mut d = args.debevec()?;
                     if args.lambda.is_none() {
@@ -417,11 +417,18 @@ pub fn calibrate(
                 }
                 hdrkit_calibrate::Method::Robertson(_) => library_method(args, Method::Robertson)?,
                 hdrkit_calibrate::Method::Mitsunaga(_) => library_method(args, Method::Mitsunaga)?,
-            });
-        }
+            })
+        };
+        let defaults = AutoParams::default();
+        let mut candidates = defaults
+            .candidates
+            .into_iter()
+            .map(overlay)
+            .collect::<Result<Vec<_>>>()?;
         candidates.dedup();
         let params = AutoParams {
             candidates,
+            fallback: overlay(defaults.fallback)?,
             ..AutoParams::default()
         };
         let a = calibrate_auto(stack, &params, none).with_context(context)?;
