@@ -332,9 +332,10 @@ pub fn calibrate_auto(
             continue;
         }
         // Otherwise one fit per candidate on the whole copy: one frame among many barely moves
-        // a response fitted to tens of thousands of values, and refitting without each
-        // held-out frame costs a calibration per frame for no better choice on the fidelity
-        // grid or the real stacks (docs/RESULTS.md).
+        // a response fitted to tens of thousands of values. Refitting for every held-out frame
+        // cost 3.4× as much and, with the best mean deciding, placed fewer cameras of the
+        // fidelity grid within 10 % of the oracle than this does (72 against 73,
+        // docs/RESULTS.md).
         let fit = match calibrate(&small, method, none) {
             Ok(fit) => fit,
             Err(e) => {
