@@ -32,6 +32,9 @@ pub enum CoreError {
     /// A parameter outside its valid range.
     #[error("invalid parameter: {0}")]
     Parameter(String),
+    /// An image larger than the resource limits allow ([`crate::limits`]).
+    #[error("{0}")]
+    Limit(String),
 }
 
 /// Result alias for [`CoreError`].

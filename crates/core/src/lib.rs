@@ -13,6 +13,7 @@ mod error;
 pub mod fastmath;
 pub mod filter;
 mod image;
+pub mod limits;
 mod response;
 mod stack;
 pub mod stats;
