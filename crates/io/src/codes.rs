@@ -20,9 +20,14 @@ use crate::ext_lower;
 /// never panic through this call.
 pub fn read_codes(path: &Path) -> Result<CodeImage> {
     let file = File::open(path).map_err(|e| IoError::io(path, e))?;
-    let reader = image::ImageReader::new(BufReader::new(file))
+    let mut reader = image::ImageReader::new(BufReader::new(file))
         .with_guessed_format()
         .map_err(|e| IoError::io(path, e))?;
+    // The decoders check the declared size against the limits before allocating.
+    let limits = hdrkit_core::limits::Limits::current();
+    let mut decoder_limits = image::Limits::default();
+    decoder_limits.max_alloc = Some(limits.max_bytes);
+    reader.limits(decoder_limits);
     if reader.format().is_none() {
         return Err(IoError::unsupported(
             path,
@@ -38,6 +43,14 @@ pub fn read_codes(path: &Path) -> Result<CodeImage> {
 fn image_error(path: &Path, e: ImageError) -> IoError {
     match e {
         ImageError::Unsupported(u) => IoError::unsupported(path, u.to_string()),
+        ImageError::Limits(l) => IoError::decode(
+            path,
+            format!(
+                "{l}: the image would need more than the memory limit of {} MiB (raise it with \
+                 --max-memory or HDRKIT_MAX_BYTES)",
+                hdrkit_core::limits::Limits::current().max_bytes >> 20
+            ),
+        ),
         ImageError::IoError(io) if io.kind() == std::io::ErrorKind::UnexpectedEof => {
             IoError::decode(path, "the file is truncated")
         }

@@ -36,6 +36,15 @@ use crate::error::{no_panic, IoError, Result};
 pub fn read_exr(path: &Path) -> Result<Radiance> {
     let file = File::open(path).map_err(|e| IoError::io(path, e))?;
     no_panic(path, "OpenEXR", || {
+        // The headers first: a data window's declared size is checked against the limits
+        // before the decoder reserves memory for it.
+        let meta =
+            exr::meta::MetaData::read_from_file(path, false).map_err(|e| exr_error(path, e))?;
+        for h in &meta.headers {
+            let (w, hh) = (h.layer_size.x(), h.layer_size.y());
+            hdrkit_core::limits::check_image(w, hh, h.channels.list.len(), 4, "the data window")
+                .map_err(|e| IoError::decode(path, e.to_string()))?;
+        }
         let img = exr::prelude::read()
             .no_deep_data()
             .largest_resolution_level()

@@ -106,6 +106,8 @@ pub(crate) fn decode(data: &[u8]) -> std::result::Result<Radiance, FormatError> 
             body.len()
         )));
     }
+    hdrkit_core::limits::check_image(width, height, channels, 4, "the header")
+        .map_err(|e| corrupt(e.to_string()))?;
     let mut out = vec![0f32; row_len * height];
     for (i, src) in body[..need].chunks_exact(row_len * 4).enumerate() {
         let dst = &mut out[(height - 1 - i) * row_len..(height - i) * row_len];

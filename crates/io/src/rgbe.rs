@@ -168,25 +168,21 @@ pub(crate) fn decode(data: &[u8]) -> std::result::Result<Radiance, FormatError> 
     } else {
         (major.len, minor.len)
     };
-    let pixels = width
-        .checked_mul(height)
-        .filter(|&n| n.checked_mul(3).is_some())
-        .ok_or_else(bad_res)?;
+    hdrkit_core::limits::check_image(width, height, 3, 4, "the resolution line")
+        .map_err(|e| corrupt(e.to_string()))?;
+    let pixels = width * height;
     let standard = major.is_y && major.negative && !minor.negative;
 
+    // Scanlines are decoded in file order into a buffer that grows with the data actually
+    // decoded — reserved up front only when the declared size is plausible for the bytes at
+    // hand — so a corrupt or hostile header cannot take gigabytes for a tiny file.
     let body = &data[pos..];
     let (nscan, slen) = (major.len, minor.len);
-    let mut out: Vec<f32> = if standard {
-        // Grow with the decoded rows unless the size is plausible for the data at hand, so a
-        // corrupt header cannot make us allocate gigabytes for a tiny file.
-        Vec::with_capacity(if pixels <= body.len().saturating_mul(64) {
-            pixels * 3
-        } else {
-            0
-        })
+    let mut decoded: Vec<f32> = Vec::with_capacity(if pixels <= body.len().saturating_mul(64) {
+        pixels * 3
     } else {
-        vec![0.0; pixels * 3]
-    };
+        0
+    });
     let table = exponent_table();
     let mut scan = vec![0u8; slen * 4];
     let mut dec = ScanDecoder {
@@ -197,10 +193,15 @@ pub(crate) fn decode(data: &[u8]) -> std::result::Result<Radiance, FormatError> 
     for s in 0..nscan {
         dec.scanline(&mut scan)
             .map_err(|m| corrupt(format!("{m} (scanline {} of {nscan})", s + 1)))?;
-        if standard {
-            out.extend(scan.chunks_exact(4).flat_map(|p| rgbe_to_f32(p, &table)));
-        } else {
-            for (p, px) in scan.chunks_exact(4).enumerate() {
+        decoded.extend(scan.chunks_exact(4).flat_map(|p| rgbe_to_f32(p, &table)));
+    }
+    let mut out = if standard {
+        decoded
+    } else {
+        // Reorient to rows top→bottom, columns left→right.
+        let mut out = vec![0.0; pixels * 3];
+        for (s, line) in decoded.chunks_exact(slen * 3).enumerate() {
+            for (p, px) in line.chunks_exact(3).enumerate() {
                 let (x, y) = if major.is_y {
                     let y = if major.negative { s } else { height - 1 - s };
                     let x = if minor.negative { width - 1 - p } else { p };
@@ -211,10 +212,11 @@ pub(crate) fn decode(data: &[u8]) -> std::result::Result<Radiance, FormatError> 
                     (x, y)
                 };
                 let i = (y * width + x) * 3;
-                out[i..i + 3].copy_from_slice(&rgbe_to_f32(px, &table));
+                out[i..i + 3].copy_from_slice(px);
             }
         }
-    }
+        out
+    };
     if format == PixelFormat::Xyze {
         let m = xyz_to_rgb_equal_energy();
         for p in out.chunks_exact_mut(3) {
@@ -509,6 +511,32 @@ mod tests {
     }
 
     /// Deterministic mutation fuzzing: decoding damaged files returns, never panics.
+    #[test]
+    fn declared_sizes_take_no_memory_until_the_data_is_there() {
+        // Every orientation: a tiny file claiming 10⁵ × 10⁵ pixels, or 10⁴ × 10⁴ (within the
+        // limits), is an error after reading the few bytes it has, not an allocation abort.
+        for res in [
+            "+Y 100000 +X 100000",
+            "-Y 100000 +X 100000",
+            "+X 100000 -Y 100000",
+        ] {
+            let f = format!("#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n{res}\n\x02\x02\x00\x10");
+            let e = decode(f.as_bytes())
+                .unwrap_err()
+                .at(Path::new("t.hdr"))
+                .to_string();
+            assert!(e.contains("limit"), "{res}: {e}");
+        }
+        for res in ["+Y 10000 -X 10000", "-X 10000 +Y 10000"] {
+            let f = format!("#?RADIANCE\n\n{res}\n\x02\x02\x27\x10");
+            let e = decode(f.as_bytes())
+                .unwrap_err()
+                .at(Path::new("t.hdr"))
+                .to_string();
+            assert!(e.contains("truncated"), "{res}: {e}");
+        }
+    }
+
     #[test]
     fn mutated_files_never_panic() {
         let img = Radiance::from_vec(

@@ -279,3 +279,27 @@ fn mutated_exr_never_panics() {
         }
     }
 }
+
+/// A small file whose data window claims 60000×60000 pixels is refused from its header, before
+/// the decoder reserves memory for it.
+#[test]
+fn huge_data_windows_are_refused_before_allocating() {
+    let d = tempfile::tempdir().unwrap();
+    let full = d.path().join("small.exr");
+    write_radiance(&full, &test_image(16, 8, 3)).unwrap();
+    let mut bytes = std::fs::read(&full).unwrap();
+    let key = b"dataWindow\0box2i\0";
+    let at = bytes
+        .windows(key.len())
+        .position(|w| w == key)
+        .expect("a data window")
+        + key.len()
+        + 4;
+    // box2i: xMin, yMin, xMax, yMax.
+    bytes[at + 8..at + 12].copy_from_slice(&59_999i32.to_le_bytes());
+    bytes[at + 12..at + 16].copy_from_slice(&59_999i32.to_le_bytes());
+    let p = d.path().join("huge.exr");
+    std::fs::write(&p, &bytes).unwrap();
+    let e = read_radiance(&p).unwrap_err().to_string();
+    assert!(e.contains("huge.exr") && e.contains("limit"), "{e}");
+}
