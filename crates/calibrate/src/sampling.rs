@@ -352,9 +352,11 @@ pub fn select_samples_with(
             Ok(pixel_samples(points, radius))
         }
         Sampling::Percentile { step } => {
-            if !(step.is_finite() && step > 0.0 && step <= 100.0) {
+            // 0.001 % steps give 100 001 percentiles, far more than any stack's histograms
+            // resolve; finer steps only cost memory (a sample per level, frame and channel).
+            if !(step.is_finite() && (0.001..=100.0).contains(&step)) {
                 return Err(CalibrateError::Parameter(format!(
-                    "the percentile step must lie in (0, 100] percent, got {step}"
+                    "the percentile step must lie in [0.001, 100] percent, got {step}"
                 )));
             }
             let count = (100.0 / step + 1e-9).floor() as usize + 1;
@@ -364,9 +366,10 @@ pub fn select_samples_with(
             quantile_samples(stack, &mask, levels, true)
         }
         Sampling::Histogram { quantiles } => {
-            if quantiles < 2 {
+            // Each quantile is an integer code, so no more than 2¹⁶ can be distinct.
+            if !(2..=1 << 16).contains(&quantiles) {
                 return Err(CalibrateError::Parameter(format!(
-                    "histogram sampling needs at least 2 quantiles, got {quantiles}"
+                    "histogram sampling needs 2..=65536 quantiles, got {quantiles}"
                 )));
             }
             let levels: Vec<f64> = (0..quantiles)
@@ -788,6 +791,22 @@ mod tests {
         assert!(select_samples(Sampling::Percentile { step: 0.0 }, 1, &stack).is_err());
         assert!(select_samples(Sampling::percentiles(1), 1, &stack).is_err());
         assert!(select_samples(Sampling::Histogram { quantiles: 1 }, 1, &stack).is_err());
+    }
+
+    #[test]
+    fn quantile_counts_past_what_codes_resolve_are_refused() {
+        let a: Vec<u8> = (0..100).map(|i| 30 + i as u8).collect();
+        let stack = stack_of(10, 10, 1, vec![a.clone(), a]);
+        for method in [
+            Sampling::Histogram {
+                quantiles: 100_000_000,
+            },
+            Sampling::Percentile { step: 1e-9 },
+        ] {
+            let e = select_samples(method, 0, &stack).unwrap_err().to_string();
+            assert!(e.contains("quantiles") || e.contains("step"), "{e}");
+        }
+        assert!(select_samples(Sampling::Histogram { quantiles: 65536 }, 0, &stack).is_ok());
     }
 
     #[test]

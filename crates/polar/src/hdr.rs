@@ -226,7 +226,8 @@ impl Default for HdrParams {
 /// How [`HdrParams::fill_polarization`] estimates d, θ from the neighbourhood.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FillParams {
-    /// σ of the normalised Gaussian, in units (output pixels). Default: 2.
+    /// σ of the normalised Gaussian, in units (output pixels), at most [`MAX_FILL_SIGMA`].
+    /// Default: 2.
     pub sigma: f64,
     /// Smallest confidence `G_σ⊗w` (the Gaussian mass on determined units, 0..=1) at which a
     /// filled value is used, at the finest level that reaches it. Default: 0.05.
@@ -730,11 +731,15 @@ fn pull_push(base: [Vec<f32>; 3], w: usize, h: usize, levels: usize, floor: f32)
     cur
 }
 
+/// Largest [`FillParams::sigma`]: wider reach comes from the pull-push levels (each doubles
+/// it), while the Gaussian's cost per unit grows with σ (a 385-tap kernel at 64).
+pub const MAX_FILL_SIGMA: f64 = 64.0;
+
 /// Fails on fill parameters outside their domain.
 fn check_fill(fp: &FillParams) -> Result<()> {
-    if !(fp.sigma.is_finite() && fp.sigma >= 0.0) {
+    if !(fp.sigma.is_finite() && (0.0..=MAX_FILL_SIGMA).contains(&fp.sigma)) {
         return Err(PolarError::Parameter(format!(
-            "fill sigma {} must be non-negative",
+            "fill sigma {} must be in 0..={MAX_FILL_SIGMA} units (reach further with more levels)",
             fp.sigma
         )));
     }

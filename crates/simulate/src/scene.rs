@@ -74,6 +74,8 @@ impl Scene {
                 "scene size {width}x{height} is empty"
             )));
         }
+        hdrkit_core::limits::check_image(width, height, channels, 4, "the scene")
+            .map_err(|e| SimError::Parameter(e.to_string()))?;
         let mut data = vec![0f32; width * height * channels];
         let patches = if *self == Scene::Chart {
             chart_patches(width, height)

@@ -63,6 +63,20 @@ pub enum ClaheError {
     /// A tile grid with zero columns or rows.
     #[error("CLAHE tile grid {0}x{1} must have at least one column and one row")]
     Tiles(usize, usize),
+    /// A tile grid whose lookup tables exceed the resource limits.
+    #[error("CLAHE tile grid {tiles_x}x{tiles_y} does not fit a {width}x{height} image: {why}")]
+    TooManyTiles {
+        /// Tile columns.
+        tiles_x: usize,
+        /// Tile rows.
+        tiles_y: usize,
+        /// Image width.
+        width: usize,
+        /// Image height.
+        height: usize,
+        /// Why.
+        why: String,
+    },
     /// A channel count the function does not handle.
     #[error("{0} channels: expected 1 (grey) or 3 (RGB)")]
     Channels(usize),
@@ -168,6 +182,16 @@ fn clahe_plane<T: Code>(
     if p.tiles.0 == 0 || p.tiles.1 == 0 {
         return Err(ClaheError::Tiles(p.tiles.0, p.tiles.1));
     }
+    let too_many = |why: String| ClaheError::TooManyTiles {
+        tiles_x: p.tiles.0,
+        tiles_y: p.tiles.1,
+        width: w,
+        height: h,
+        why,
+    };
+    // One histogram-equalisation table per tile (the padded image is never materialised).
+    hdrkit_core::limits::check_image(p.tiles.0, p.tiles.1, T::BINS, 4, "the tile tables")
+        .map_err(|e| too_many(e.to_string()))?;
     let g = Grid::new(w, h, p.tiles);
     let bins = T::BINS;
     let area = g.tw * g.th;
@@ -575,6 +599,14 @@ mod tests {
         ));
         let bad = ClaheParams { tiles: (0, 3), ..p };
         assert_eq!(clahe_u8(&[0; 4], 2, 2, &bad), Err(ClaheError::Tiles(0, 3)));
+        let fine = ClaheParams {
+            tiles: (100_000, 100_000),
+            ..ClaheParams::default()
+        };
+        assert!(matches!(
+            clahe_u8(&[0; 4], 2, 2, &fine),
+            Err(ClaheError::TooManyTiles { .. })
+        ));
     }
 
     #[test]

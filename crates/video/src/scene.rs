@@ -292,6 +292,8 @@ impl LayeredScene {
                 "scene size {width}x{height} with {channels} channels must be non-empty"
             )));
         }
+        hdrkit_core::limits::check_image(width, height, channels, 4, "the scene")
+            .map_err(|e| param(e.to_string()))?;
         if width
             .checked_mul(height)
             .and_then(|p| p.checked_mul(channels))

@@ -474,6 +474,12 @@ impl FrameSequence {
         }
         let cycle = match cycle {
             Some(0) => return Err(VideoError::Times("exposure cycle of length 0".into())),
+            Some(n) if n > times.len() => {
+                return Err(VideoError::Times(format!(
+                    "an exposure cycle of {n} needs at least {n} frames, the sequence has {}",
+                    times.len()
+                )))
+            }
             Some(n) => {
                 if let Some(i) = (n..times.len()).find(|&i| !same_time(times[i], times[i % n])) {
                     return Err(VideoError::Times(format!(

@@ -211,6 +211,16 @@ fn broken_cycle_names_the_first_bad_frame() {
     )
     .unwrap();
     assert_eq!(seq.cycle_len(), 5, "no repetition: one cycle of all frames");
+    // A stated cycle longer than the sequence.
+    let e = FrameSequence::open(
+        "x",
+        &spec,
+        &TimesSpec::List(vec![0.1, 0.2, 0.3, 0.4, 0.5]),
+        Some(6),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("cycle of 6 needs at least 6 frames"), "{e}");
     // A given cycle whose length differs from the stated one.
     let c = TimesSpec::Cycle(vec![0.01, 0.02, 0.04]);
     assert!(FrameSequence::open("x", &spec, &c, Some(2)).is_err());

@@ -253,7 +253,7 @@ pub struct HdrArgs {
     /// the fill off (the unit-alone reconstruction).
     #[arg(long)]
     pub no_fill: bool,
-    /// σ of the polarization fill in units.
+    /// σ of the polarization fill in units (0..=64; reach further comes from coarser levels).
     #[arg(long, default_value_t = 2.0)]
     pub fill_sigma: f64,
     /// Smallest confidence (Gaussian mass on determined units, 0..1) a filled value needs.
