@@ -33,9 +33,18 @@ struct Cli {
     /// Print a machine-readable JSON summary on stdout (human messages still go to stderr).
     #[arg(long, global = true)]
     json: bool,
-    /// Worker threads (default: all cores). 1 runs single-threaded.
+    /// Worker threads (default: all cores). 1 runs single-threaded; more than 4 per core is
+    /// capped there.
     #[arg(long, global = true, value_name = "N")]
     threads: Option<usize>,
+    /// Largest image, in pixels, that any input may declare or any option may ask for (default
+    /// 1073741824, or HDRKIT_MAX_PIXELS). Larger ones are refused before memory is taken.
+    #[arg(long, global = true, value_name = "PIXELS", value_parser = clap::value_parser!(u64).range(1..))]
+    max_pixels: Option<u64>,
+    /// Most memory, in MiB, that one image's samples may need (default 1536, or HDRKIT_MAX_BYTES
+    /// in bytes): 128-megapixel RGB radiance, 512-megapixel 8-bit frames.
+    #[arg(long, global = true, value_name = "MIB", value_parser = clap::value_parser!(u64).range(1..=(1u64 << 40)))]
+    max_memory: Option<u64>,
     #[command(subcommand)]
     command: Command,
 }
@@ -63,9 +72,29 @@ enum Command {
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
+    let current = hdrkit_core::limits::Limits::current();
+    let limits = hdrkit_core::limits::Limits {
+        max_pixels: cli.max_pixels.unwrap_or(current.max_pixels),
+        max_bytes: cli.max_memory.map_or(current.max_bytes, |m| m << 20),
+    };
+    if let Err(e) = limits.set() {
+        eprintln!("hdrkit: error: {e}");
+        return std::process::ExitCode::FAILURE;
+    }
     if let Some(n) = cli.threads {
+        // Threads past a few per core only add start-up time and memory.
+        let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
+        let n = if n > 4 * cores {
+            eprintln!(
+                "hdrkit: warning: --threads {n} capped at {} (4 per core)",
+                4 * cores
+            );
+            4 * cores
+        } else {
+            n.max(1)
+        };
         if let Err(e) = rayon::ThreadPoolBuilder::new()
-            .num_threads(n.max(1))
+            .num_threads(n)
             .build_global()
         {
             eprintln!("hdrkit: warning: cannot set {n} threads: {e}");
