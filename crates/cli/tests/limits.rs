@@ -60,35 +60,18 @@ fn the_limits_can_be_lowered_and_say_how_to_raise_them() {
 fn options_that_ask_for_huge_work_are_refused() {
     let d = tempfile::tempdir().unwrap();
     let out = d.path().join("sim");
-    let o = hdrkit(
-        &[
-            "simulate",
-            "--width",
-            "100000",
-            "--height",
-            "100000",
-            "--out",
-            out.to_str().unwrap(),
-        ],
-        d.path(),
-    );
-    assert_fails(&o, &["limit"], None);
-    assert!(!out.exists(), "no output folder is left behind");
-    let o = hdrkit(
-        &[
-            "capture",
-            "--virtual",
-            "--width",
-            "100000",
-            "--height",
-            "100000",
-            "--out",
-            out.to_str().unwrap(),
-        ],
-        d.path(),
-    );
-    assert_fails(&o, &["limit"], None);
-    assert!(!out.exists(), "no output folder is left behind");
+    for command in [&["simulate"][..], &["capture", "--virtual"]] {
+        let mut args = command.to_vec();
+        let size = ["--width", "100000", "--height", "100000", "--out"];
+        args.extend(size);
+        args.push(out.to_str().unwrap());
+        let o = hdrkit(&args, d.path());
+        assert_fails(&o, &["limit"], None);
+        assert!(
+            !out.exists(),
+            "{command:?}: no output folder is left behind"
+        );
+    }
 
     let p = d.path().join("tiny.hdr");
     std::fs::write(&p, tiny_hdr()).unwrap();
