@@ -1,7 +1,7 @@
 //! Contact sheets: an exposure stack as labelled thumbnails, with the result beside it, larger.
 
 use crate::error::{Result, VizError};
-use crate::raster::{line_height, text_width, Canvas, Rgb};
+use crate::raster::{line_height, text_width, title_text, Canvas, Rgb};
 use image::RgbImage;
 use rayon::prelude::*;
 
@@ -119,14 +119,20 @@ pub fn contact_sheet<S: AsRef<str>>(
         Some((rw, _)) => res_x + rw + gap,
         None => gap + grid_w + gap,
     }
-    .max(2 * gap + text_width(&opts.title, s + 1));
+    .max(2 * gap + text_width(&title_text(&opts.title), s + 1));
     let body_h = grid_h.max(res_dims.map_or(0, |d| d.1 + label_h));
     let height = gap + title_h + body_h + gap;
     let top = gap + title_h;
 
     let mut c = Canvas::new(width, height, opts.background);
     if !opts.title.is_empty() {
-        c.text(gap as i64, gap as i64, &opts.title, s + 1, opts.ink);
+        c.text(
+            gap as i64,
+            gap as i64,
+            &title_text(&opts.title),
+            s + 1,
+            opts.ink,
+        );
     }
     // Placement of each picture: (x, y, w, h) of the thumbnail, and its label under the cell.
     let mut placed: Vec<(usize, usize, usize, usize)> = Vec::with_capacity(n + 1);

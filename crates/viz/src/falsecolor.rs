@@ -2,7 +2,7 @@
 
 use crate::colormap::ColourMap;
 use crate::error::{Result, VizError};
-use crate::raster::{cap_height, line_height, text_width, Canvas, Rect, Rgb};
+use crate::raster::{cap_height, line_height, text_width, title_text, Canvas, Rect, Rgb};
 use hdrkit_core::filter::{gaussian_blur, Border};
 use hdrkit_core::Radiance;
 use image::RgbImage;
@@ -176,7 +176,7 @@ pub fn false_colour_with_layout(
         .unwrap_or(0);
     let width = (bar_x + bar_w + tick + gap + label_w + pad)
         .max(bar_x + text_width(&header, s) + pad)
-        .max(pad + text_width(&opts.title, ts) + pad);
+        .max(pad + text_width(&title_text(&opts.title), ts) + pad);
     let height = top + body_h + pad;
 
     let mut c = Canvas::new(width, height, [255, 255, 255]);
@@ -241,7 +241,13 @@ pub fn false_colour_with_layout(
         c.text(lx, ty, "0/NaN", s, ink);
     }
     if !opts.title.is_empty() {
-        c.text(pad as i64, (pad + pad / 2) as i64, &opts.title, ts, ink);
+        c.text(
+            pad as i64,
+            (pad + pad / 2) as i64,
+            &title_text(&opts.title),
+            ts,
+            ink,
+        );
     }
     let mut out = c.into_image();
     let (ox, oy) = (pad, top);
@@ -439,6 +445,25 @@ mod tests {
             .map(|i| lo * (hi / lo).powf((i % w) as f32 / (w - 1) as f32))
             .collect();
         Radiance::from_vec(w, h, 1, data).unwrap()
+    }
+
+    #[test]
+    fn a_long_title_does_not_widen_the_picture() {
+        let img = ramp(64, 16, 0.01, 100.0);
+        let width = |title: String| {
+            false_colour(
+                &img,
+                &FalseColourOptions {
+                    title,
+                    ..Default::default()
+                },
+            )
+            .unwrap()
+            .width()
+        };
+        let at_limit = width("x".repeat(crate::MAX_TITLE_CHARS));
+        assert_eq!(width("x".repeat(10_000)), at_limit);
+        assert!(at_limit > width("x".into()));
     }
 
     #[test]

@@ -4,7 +4,7 @@
 
 use crate::colormap::{cie_lightness, ColourMap};
 use crate::error::{Result, VizError};
-use crate::raster::{text_width, Canvas, Rect, Rgb};
+use crate::raster::{text_width, title_text, Canvas, Rect, Rgb};
 use image::RgbImage;
 
 /// What to draw.
@@ -79,12 +79,12 @@ pub fn plot_heatmap(map: &HeatMap) -> Result<RgbImage> {
         .map(|v| text_width(&format!("{v:.*}", map.decimals), SCALE))
         .max()
         .unwrap_or(0) as i64;
-    let width =
-        (bar_x + 24 + 10 + bar_label_w + 20).max(left + text_width(&map.title, SCALE) as i64 + 20);
+    let width = (bar_x + 24 + 10 + bar_label_w + 20)
+        .max(left + text_width(&title_text(&map.title), SCALE) as i64 + 20);
     let height = top + map_h + 12 + glyph_h + 12 + glyph_h + 20;
     let mut c = Canvas::new(width as usize, height as usize, [255, 255, 255]);
 
-    c.text(left, 20, &map.title, SCALE, INK);
+    c.text(left, 20, &title_text(&map.title), SCALE, INK);
     let best = map
         .values
         .iter()

@@ -68,7 +68,7 @@ pub use histogram::{
 /// `image`).
 pub use image::RgbImage;
 pub use plot::{plot_lines, Axis, LegendPos, LineStyle, PlotOptions, Scale, Series};
-pub use raster::Rgb;
+pub use raster::{Rgb, MAX_TITLE_CHARS};
 pub use response::{channel_color, plot_response, response_plot_png, ResponsePlot};
 
 /// Encodes `img` as a PNG (deterministic bytes for the same image).

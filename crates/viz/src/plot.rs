@@ -1,7 +1,7 @@
 //! Generic line plots: several series, linear or logarithmic axes, ticks, titles and a legend.
 
 use crate::error::{Result, VizError};
-use crate::raster::{cap_height, line_height, text_width, Canvas, Rect, Rgb};
+use crate::raster::{cap_height, line_height, text_width, title_text, Canvas, Rect, Rgb};
 use image::RgbImage;
 
 /// How a series' line is drawn.
@@ -513,11 +513,12 @@ pub(crate) fn plot_lines_with_legend_order(
     // Titles.
     let centre_x = (plot.x0 + plot.x1) / 2;
     if !opts.title.is_empty() {
-        let tw = text_width(&opts.title, ts) as i64;
+        let title = title_text(&opts.title);
+        let tw = text_width(&title, ts) as i64;
         c.text(
             (centre_x - tw / 2).max(pad as i64),
             pad as i64 + pad as i64 / 2,
-            &opts.title,
+            &title,
             ts,
             INK,
         );

@@ -243,6 +243,21 @@ fn glyph_mask(ch: char, scale: usize) -> Vec<f32> {
     mask
 }
 
+/// Most characters of a picture's title: a longer one would set the picture's width (a
+/// 10 000-character title made a 180 000-pixel-wide PNG), so it is cut with `...`.
+pub const MAX_TITLE_CHARS: usize = 120;
+
+/// `title`, cut to [`MAX_TITLE_CHARS`] characters.
+pub(crate) fn title_text(title: &str) -> std::borrow::Cow<'_, str> {
+    if title.chars().count() <= MAX_TITLE_CHARS {
+        title.into()
+    } else {
+        let mut t: String = title.chars().take(MAX_TITLE_CHARS - 3).collect();
+        t.push_str("...");
+        t.into()
+    }
+}
+
 /// Width in pixels of `text` at `scale` (no trailing gap).
 pub(crate) fn text_width(text: &str, scale: usize) -> usize {
     let n = text.chars().count();
