@@ -16,7 +16,9 @@
 //! `chromaticities` attribute. Values are returned as stored, NaN and ±∞ included.
 //!
 //! Writing stores `R`, `G`, `B` (3 channels) or `Y` (1 channel) as f32 or f16, ZIP-compressed
-//! scan lines (lossless). f16 rounds to nearest; magnitudes above 65504 become ±∞.
+//! scan lines (lossless). f16 rounds to nearest; a finite value beyond f16's range (±65504) is
+//! an error naming the first such pixel, rather than a silent ±∞ (non-finite values are stored as
+//! they are).
 
 use std::fs::File;
 use std::io::{BufReader, Cursor};
@@ -185,6 +187,25 @@ pub fn write_exr(path: &Path, img: &Radiance, half: bool) -> Result<()> {
             path,
             format!("cannot store a {w}x{h} image"),
         ));
+    }
+    if half {
+        if let Some(i) = img
+            .data()
+            .iter()
+            .position(|v| v.is_finite() && v.abs() > f16::MAX.to_f32())
+        {
+            let p = i / c;
+            return Err(IoError::encode(
+                path,
+                format!(
+                    "value {} at pixel ({}, {}) exceeds half precision's largest, 65504: write \
+                     32-bit floats (without --half) or scale the map",
+                    img.data()[i],
+                    p % w,
+                    p / w
+                ),
+            ));
+        }
     }
     let list: SmallVec<[AnyChannel<FlatSamples>; 4]> = names
         .iter()

@@ -182,9 +182,18 @@ fn non_finite_values_are_stored_as_is() {
     let back = read_radiance(&p).unwrap();
     assert!(back.data()[0].is_nan());
     assert_eq!(&back.data()[1..], &img.data()[1..]);
-    // Half overflows 1e6 to +inf.
-    write_radiance_with(&p, &img, &WriteOptions { exr_half: true }).unwrap();
-    assert_eq!(read_radiance(&p).unwrap().data()[5], f32::INFINITY);
+    // 1e6 does not fit half precision: refused, naming the pixel, and the file is untouched.
+    let e = write_radiance_with(&p, &img, &WriteOptions { exr_half: true }).unwrap_err();
+    assert!(matches!(e, IoError::Encode { .. }), "{e}");
+    assert!(
+        e.to_string().contains("65504") && e.to_string().contains("(1, 0)"),
+        "{e}"
+    );
+    assert_eq!(read_radiance(&p).unwrap().data()[5], 1e6);
+    // Non-finite values alone are stored as they are.
+    let nf = Radiance::from_vec(1, 1, 3, vec![f32::NAN, f32::INFINITY, 1.0]).unwrap();
+    write_radiance_with(&p, &nf, &WriteOptions { exr_half: true }).unwrap();
+    assert_eq!(read_radiance(&p).unwrap().data()[1], f32::INFINITY);
 }
 
 #[test]
