@@ -85,14 +85,12 @@ pub struct NoiseMerge {
 /// Per-channel tables over the codes.
 struct NoiseTables {
     levels: usize,
+    /// f⁻¹ per channel and code (what [`Fallback`] reads).
     lin: Vec<Vec<f32>>,
-    /// Quantisation variance of each code through the response; negative = unusable code.
-    quant: Vec<Vec<f32>>,
-    /// Taper of each code's weight: 1 inside the code range, falling smoothly to 0 towards the
-    /// clipped top code and towards the lowest code with a positive f⁻¹.
-    taper: Vec<Vec<f32>>,
-    /// `[f⁻¹, quantisation variance, taper]` per channel and code, side by side for the
-    /// weighted passes (one lookup per value instead of three).
+    /// `[f⁻¹, quantisation variance, taper]` per channel and code, side by side (one lookup
+    /// per value). The quantisation variance is negative for an unusable code; the taper is 1
+    /// inside the code range, falling smoothly to 0 towards the clipped top code and towards
+    /// the lowest code with a positive f⁻¹.
     entry: Vec<Vec<[f32; 3]>>,
 }
 
@@ -152,13 +150,7 @@ impl NoiseTables {
                     .collect()
             })
             .collect();
-        Ok(NoiseTables {
-            levels,
-            entry,
-            lin,
-            quant,
-            taper,
-        })
+        Ok(NoiseTables { levels, entry, lin })
     }
 }
 
@@ -472,7 +464,7 @@ fn fit_noise_model(
                 }
                 for c in 0..ch {
                     let z = f.image.code(p, c) as usize;
-                    let q = t.quant[c][z];
+                    let q = t.entry[c][z][1];
                     let pred = estimate.data()[p * ch + c] as f64 * time;
                     if q < 0.0
                         || pred.is_nan()
@@ -651,10 +643,10 @@ fn fit_loo(
                         }
                         let z = f.image.code(p, c) as usize;
                         let shared = (0..ch)
-                            .map(|k| t.taper[k][f.image.code(p, k) as usize])
+                            .map(|k| t.entry[k][f.image.code(p, k) as usize][2])
                             .fold(1.0f32, f32::min);
-                        let q = t.quant[c][z] as f64;
-                        let tau = channel_taper(shared, t.taper[c][z]) as f64;
+                        let [_, q, own] = t.entry[c][z];
+                        let (q, tau) = (q as f64, channel_taper(shared, own) as f64);
                         if q < 0.0 || tau <= 0.0 {
                             continue;
                         }
