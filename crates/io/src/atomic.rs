@@ -6,56 +6,98 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::error::{IoError, Result};
+use crate::outputs;
 
 static COUNTER: AtomicU64 = AtomicU64::new(0);
 
-/// Removes the temporary file unless the write was committed (also on panic).
-struct TempGuard {
-    path: PathBuf,
-    armed: bool,
+/// A new, uniquely named temporary file beside a destination, which becomes the destination on
+/// [`TempFile::commit`] (at once, or when an open [`crate::OutputTransaction`] commits). Dropped
+/// uncommitted (an error, a panic), it is removed and the destination is untouched.
+///
+/// The destination is checked first ([`crate::check_output`]): a device, FIFO, socket, folder,
+/// link, input or already written file is refused.
+#[derive(Debug)]
+pub struct TempFile {
+    dest: PathBuf,
+    resolved: PathBuf,
+    temp: PathBuf,
+    file: Option<File>,
 }
 
-impl Drop for TempGuard {
-    fn drop(&mut self) {
-        if self.armed {
-            let _ = fs::remove_file(&self.path);
-        }
+impl TempFile {
+    /// Creates the temporary file for `dest`.
+    pub fn create(dest: &Path) -> Result<TempFile> {
+        Self::create_with_suffix(dest, "")
     }
-}
 
-/// Creates a new, uniquely named temporary file in the destination's folder.
-fn create_temp(dest: &Path) -> Result<(File, TempGuard)> {
-    let dir = match dest.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let name = dest
-        .file_name()
-        .ok_or_else(|| IoError::encode(dest, "the output path has no file name"))?
-        .to_string_lossy()
-        .into_owned();
-    let pid = std::process::id();
-    for _ in 0..100 {
-        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-        let tmp = dir.join(format!(".{name}.{pid}-{n}.tmp"));
-        match OpenOptions::new().write(true).create_new(true).open(&tmp) {
-            Ok(f) => {
-                return Ok((
-                    f,
-                    TempGuard {
-                        path: tmp,
-                        armed: true,
-                    },
-                ))
+    /// [`TempFile::create`] whose temporary name ends in `suffix` (e.g. `.mp4`, for a program
+    /// that picks a format by extension and writes to [`TempFile::path`] itself).
+    pub fn create_with_suffix(dest: &Path, suffix: &str) -> Result<TempFile> {
+        let resolved = outputs::check_output(dest)?;
+        let dir = resolved.parent().unwrap_or(Path::new("."));
+        let name = dest
+            .file_name()
+            .ok_or_else(|| IoError::encode(dest, "the output path has no file name"))?
+            .to_string_lossy()
+            .into_owned();
+        let pid = std::process::id();
+        for _ in 0..100 {
+            let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+            let temp = dir.join(format!(".{name}.{pid}-{n}.tmp{suffix}"));
+            match OpenOptions::new().write(true).create_new(true).open(&temp) {
+                Ok(f) => {
+                    outputs::note_live(&temp);
+                    return Ok(TempFile {
+                        dest: dest.to_path_buf(),
+                        resolved,
+                        temp,
+                        file: Some(f),
+                    });
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+                Err(e) => return Err(IoError::io(dest, e)),
             }
-            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
-            Err(e) => return Err(IoError::io(dest, e)),
+        }
+        Err(IoError::io(
+            dest,
+            std::io::Error::other("cannot create a unique temporary file"),
+        ))
+    }
+
+    /// The destination.
+    pub fn dest(&self) -> &Path {
+        &self.dest
+    }
+
+    /// The temporary file's path.
+    pub fn path(&self) -> &Path {
+        &self.temp
+    }
+
+    /// The open temporary file.
+    pub fn file(&mut self) -> &mut File {
+        self.file.as_mut().expect("the file is open until commit")
+    }
+
+    /// Syncs the file and moves it to the destination.
+    pub fn commit(mut self) -> Result<()> {
+        if let Some(file) = self.file.take() {
+            file.sync_all().map_err(|e| IoError::io(&self.dest, e))?;
+        }
+        outputs::finish(&self.temp, &self.dest, self.resolved.clone())?;
+        self.temp = PathBuf::new();
+        Ok(())
+    }
+}
+
+impl Drop for TempFile {
+    fn drop(&mut self) {
+        if !self.temp.as_os_str().is_empty() {
+            self.file = None;
+            let _ = fs::remove_file(&self.temp);
+            outputs::forget_live(&self.temp);
         }
     }
-    Err(IoError::io(
-        dest,
-        std::io::Error::other("cannot create a unique temporary file"),
-    ))
 }
 
 /// Writes `path` atomically: `write` fills a buffered temporary file in the same folder, which
@@ -84,15 +126,10 @@ pub(crate) fn write_atomic_with<F>(path: &Path, write: F) -> Result<()>
 where
     F: FnOnce(&mut dyn Write) -> Result<()>,
 {
-    let (file, mut guard) = create_temp(path)?;
-    let mut w = BufWriter::with_capacity(1 << 16, file);
+    let mut temp = TempFile::create(path)?;
+    let mut w = BufWriter::with_capacity(1 << 16, temp.file());
     write(&mut w)?;
-    let file = w
-        .into_inner()
-        .map_err(|e| IoError::io(path, e.into_error()))?;
-    file.sync_all().map_err(|e| IoError::io(path, e))?;
-    drop(file);
-    fs::rename(&guard.path, path).map_err(|e| IoError::io(path, e))?;
-    guard.armed = false;
-    Ok(())
+    w.flush().map_err(|e| IoError::io(path, e))?;
+    drop(w);
+    temp.commit()
 }

@@ -38,6 +38,15 @@ pub enum IoError {
         /// What went wrong.
         msg: String,
     },
+    /// An output that may not be written where it is named (a device, a link, an input, a
+    /// missing folder, a file written twice).
+    #[error("{}: {msg}", path.display())]
+    Output {
+        /// The output concerned.
+        path: PathBuf,
+        /// Why it is refused.
+        msg: String,
+    },
     /// A NaN or infinite value was found where only finite values are allowed.
     #[error("{}: non-finite value {value} at pixel ({x}, {y})", path.display())]
     NonFinite {
@@ -93,6 +102,13 @@ impl IoError {
     }
     pub(crate) fn encode(path: impl Into<PathBuf>, msg: impl Into<String>) -> Self {
         IoError::Encode {
+            path: path.into(),
+            msg: msg.into(),
+        }
+    }
+
+    pub(crate) fn output(path: impl Into<PathBuf>, msg: impl Into<String>) -> Self {
+        IoError::Output {
             path: path.into(),
             msg: msg.into(),
         }

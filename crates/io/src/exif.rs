@@ -1,6 +1,5 @@
 //! Exposure settings from EXIF metadata.
 
-use std::fs::File;
 use std::io::BufReader;
 use std::path::Path;
 
@@ -25,7 +24,7 @@ pub struct ExifExposure {
 /// A file of such a format without EXIF gives all fields `None`, not an error. A file of another
 /// format is [`IoError::Unsupported`]; a broken EXIF block or container is [`IoError::Decode`].
 pub fn read_exif(path: &Path) -> Result<ExifExposure> {
-    let file = File::open(path).map_err(|e| IoError::io(path, e))?;
+    let file = crate::inputs::open(path).map_err(|e| IoError::io(path, e))?;
     let mut reader = BufReader::new(file);
     let parsed = no_panic(path, "EXIF", || {
         Ok(exif::Reader::new().read_from_container(&mut reader))

@@ -9,7 +9,10 @@
 //!   and [`load_stack`].
 //! - [`read_response`] / [`write_response`]: inverse response curves as CSV (`code,r,g,b`).
 //! - [`write_atomic`]: every file this crate writes goes through it — a temporary file in the same
-//!   folder, renamed into place only when complete.
+//!   folder, renamed into place only when complete — after [`check_output`] (no devices, links,
+//!   inputs or second writes). [`OutputTransaction`] makes a command's outputs all-or-nothing.
+//! - [`inputs`]: every file this crate reads is opened there: regular files only (a FIFO or a
+//!   device would block or never end), within the memory limit, and remembered as an input.
 //!
 //! Every error ([`IoError`]) names the file and the problem; malformed input never panics.
 //!
@@ -28,18 +31,23 @@ mod color;
 mod error;
 mod exif;
 pub mod exposures;
+pub mod inputs;
 pub mod openexr;
+mod outputs;
 pub mod pfm;
 mod radiance;
 mod response_csv;
 pub mod rgbe;
 pub mod tiff_float;
 
-pub use atomic::{write_atomic, write_atomic_bytes};
+pub use atomic::{write_atomic, write_atomic_bytes, TempFile};
 pub use codes::{read_codes, write_codes, write_png8};
 pub use error::{IoError, Result};
 pub use exif::{read_exif, ExifExposure};
 pub use exposures::{load_stack, parse_times, read_exposure_list, resolve_times};
+pub use outputs::{
+    abort_outputs, check_output, check_outputs, create_output_dir, OutputTransaction,
+};
 pub use radiance::{
     check_radiance_output, ensure_finite, read_radiance, write_radiance, write_radiance_with,
     WriteOptions,

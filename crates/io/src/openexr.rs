@@ -20,8 +20,7 @@
 //! an error naming the first such pixel, rather than a silent ±∞ (non-finite values are stored as
 //! they are).
 
-use std::fs::File;
-use std::io::{BufReader, Cursor};
+use std::io::{BufReader, Cursor, Seek};
 use std::path::Path;
 
 use exr::prelude::{
@@ -36,12 +35,14 @@ use crate::error::{no_panic, IoError, Result};
 
 /// Reads an OpenEXR file (see the [module docs](self) for the channels accepted).
 pub fn read_exr(path: &Path) -> Result<Radiance> {
-    let file = File::open(path).map_err(|e| IoError::io(path, e))?;
+    let mut file = crate::inputs::open(path).map_err(|e| IoError::io(path, e))?;
     no_panic(path, "OpenEXR", || {
         // The headers first: a data window's declared size is checked against the limits
         // before the decoder reserves memory for it.
-        let meta =
-            exr::meta::MetaData::read_from_file(path, false).map_err(|e| exr_error(path, e))?;
+        let meta = exr::meta::MetaData::read_from_buffered(BufReader::new(&mut file), false)
+            .map_err(|e| exr_error(path, e))?;
+        file.seek(std::io::SeekFrom::Start(0))
+            .map_err(|e| IoError::io(path, e))?;
         for h in &meta.headers {
             let (w, hh) = (h.layer_size.x(), h.layer_size.y());
             hdrkit_core::limits::check_image(w, hh, h.channels.list.len(), 4, "the data window")

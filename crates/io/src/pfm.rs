@@ -18,7 +18,7 @@ use crate::error::{FormatError, IoError, Result};
 
 /// Reads a PFM file (see the [module docs](self)).
 pub fn read_pfm(path: &Path) -> Result<Radiance> {
-    let bytes = std::fs::read(path).map_err(|e| IoError::io(path, e))?;
+    let bytes = crate::inputs::read(path).map_err(|e| IoError::io(path, e))?;
     decode(&bytes).map_err(|e| e.at(path))
 }
 

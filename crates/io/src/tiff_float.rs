@@ -1,7 +1,6 @@
 //! Floating-point TIFF: 32-bit float RGB/grey in and out (also 64-bit float and 8/16-bit
 //! integer TIFF in, integers mapped to [0, 1]).
 
-use std::fs::File;
 use std::io::{BufReader, Cursor};
 use std::path::Path;
 
@@ -18,7 +17,7 @@ use crate::error::{no_panic, IoError, Result};
 /// RGB and RGBA are accepted; alpha is dropped. Compression and predictors (including the
 /// floating-point predictor) are those of the `tiff` crate.
 pub fn read_tiff_float(path: &Path) -> Result<Radiance> {
-    let file = File::open(path).map_err(|e| IoError::io(path, e))?;
+    let file = crate::inputs::open(path).map_err(|e| IoError::io(path, e))?;
     no_panic(path, "TIFF", || {
         let err = |e| tiff_error(path, e);
         let mut limits = Limits::default();

@@ -132,7 +132,7 @@ fn atomic_writes_leave_nothing_behind_on_failure() {
     let p = d.path().join("no/such/dir/out.hdr");
     let e = write_radiance(&p, &test_image(4, 4, 3)).unwrap_err();
     assert!(
-        matches!(e, IoError::Io { .. }) && e.to_string().contains("out.hdr"),
+        matches!(e, IoError::Output { .. }) && e.to_string().contains("out.hdr"),
         "{e}"
     );
     assert!(!p.exists());
@@ -179,7 +179,7 @@ fn atomic_writes_leave_nothing_behind_on_failure() {
     // Writing onto a directory fails cleanly.
     let e = hdrkit_io::write_atomic_bytes(d.path(), b"x").unwrap_err();
     assert!(
-        matches!(e, IoError::Io { .. } | IoError::Encode { .. }),
+        matches!(e, IoError::Output { .. }) && e.to_string().contains("folder"),
         "{e}"
     );
     assert_eq!(std::fs::read_dir(d.path()).unwrap().count(), 1);

@@ -37,7 +37,7 @@ pub struct PatchBox {
 /// Reads a patches CSV (`condition,x,y,w,h,luminance`; `#` comments and blank lines skipped).
 /// Errors name the file and line: malformed numbers, empty boxes, non-positive luminance.
 pub fn read_patches(path: &Path) -> Result<Vec<PatchBox>> {
-    let text = std::fs::read_to_string(path).map_err(|e| PhotometricError::File {
+    let text = hdrkit_io::inputs::read_to_string(path).map_err(|e| PhotometricError::File {
         path: path.into(),
         msg: e.to_string(),
     })?;

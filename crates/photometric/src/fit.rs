@@ -275,7 +275,7 @@ fn line(x: &[f64], y: &[f64]) -> (f64, f64, f64) {
 /// Reads a points CSV with the header `code,luminance` (cd/m²); `#` comments and blank lines are
 /// skipped; every error names the file and line.
 pub fn read_points(path: &Path) -> Result<Vec<Point>> {
-    let text = std::fs::read_to_string(path).map_err(|e| PhotometricError::File {
+    let text = hdrkit_io::inputs::read_to_string(path).map_err(|e| PhotometricError::File {
         path: path.into(),
         msg: e.to_string(),
     })?;

@@ -69,7 +69,7 @@ pub fn read_raw_with(
     bits: u8,
     big_endian: bool,
 ) -> hdrkit_io::Result<CodeImage> {
-    let bytes = std::fs::read(path).map_err(|e| IoError::Io {
+    let bytes = hdrkit_io::inputs::read(path).map_err(|e| IoError::Io {
         path: path.to_path_buf(),
         source: e,
     })?;

@@ -13,7 +13,6 @@ use std::ffi::{OsStr, OsString};
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, Command, Stdio};
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::thread::JoinHandle;
 
 use crate::error::{Result, VideoError};
@@ -21,8 +20,6 @@ use crate::error::{Result, VideoError};
 /// The message for a missing ffmpeg.
 pub const FFMPEG_MISSING: &str =
     "ffmpeg not found; install it (Debian: apt install ffmpeg) or write an EXR sequence instead";
-
-static COUNTER: AtomicU64 = AtomicU64::new(0);
 
 /// A destination for 8-bit RGB preview frames (interleaved, `width·height·3` bytes, rows top to
 /// bottom).
@@ -90,7 +87,7 @@ pub struct PreviewWriter {
     child: Option<Child>,
     stdin: Option<ChildStdin>,
     stderr: Option<JoinHandle<String>>,
-    tmp: PathBuf,
+    tmp: Option<hdrkit_io::TempFile>,
     dest: PathBuf,
     width: usize,
     height: usize,
@@ -120,11 +117,6 @@ impl PreviewWriter {
                 "preview frame rate {fps} must be within (0, 1000]"
             )));
         }
-        let name = path
-            .file_name()
-            .ok_or_else(|| VideoError::Parameter(format!("{}: no file name", path.display())))?
-            .to_string_lossy()
-            .into_owned();
         let ext = path
             .extension()
             .map(|e| e.to_string_lossy().into_owned())
@@ -134,12 +126,7 @@ impl PreviewWriter {
         } else {
             "mpeg4"
         };
-        let dir = match path.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-            _ => PathBuf::from("."),
-        };
-        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-        let tmp = dir.join(format!(".{name}.{}-{n}.tmp.{ext}", std::process::id()));
+        let tmp = hdrkit_io::TempFile::create_with_suffix(path, &format!(".{ext}"))?;
         let mut args: Vec<OsString> = [
             "-hide_banner",
             "-loglevel",
@@ -172,7 +159,7 @@ impl PreviewWriter {
             args.extend(["-q:v", "3"].map(OsString::from));
         }
         args.extend(["-pix_fmt", "yuv420p"].map(OsString::from));
-        args.push(tmp.clone().into_os_string());
+        args.push(tmp.path().as_os_str().to_owned());
         let mut child = Command::new(program)
             .args(&args)
             .stdin(Stdio::piped())
@@ -192,7 +179,7 @@ impl PreviewWriter {
             child: Some(child),
             stdin,
             stderr,
-            tmp,
+            tmp: Some(tmp),
             dest: path.to_path_buf(),
             width,
             height,
@@ -261,8 +248,13 @@ impl PreviewSink for PreviewWriter {
             )));
         }
         self.wait()?;
-        std::fs::rename(&self.tmp, &self.dest).map_err(|e| VideoError::io(&self.dest, e))?;
-        Ok(())
+        let tmp = self.tmp.take().ok_or_else(|| {
+            VideoError::Encoder(format!(
+                "{}: the preview was finished already",
+                self.dest.display()
+            ))
+        })?;
+        Ok(tmp.commit()?)
     }
 
     fn frames_written(&self) -> u64 {
@@ -280,7 +272,7 @@ impl Drop for PreviewWriter {
         if let Some(h) = self.stderr.take() {
             let _ = h.join();
         }
-        let _ = std::fs::remove_file(&self.tmp);
+        // An unfinished temporary file is removed when `tmp` drops.
     }
 }
 
@@ -316,7 +308,7 @@ impl PngSequenceWriter {
                 "PNG sequence prefix {prefix:?} must be a non-empty file name"
             )));
         }
-        std::fs::create_dir_all(dir).map_err(|e| VideoError::io(dir, e))?;
+        hdrkit_io::create_output_dir(dir)?;
         Ok(PngSequenceWriter {
             dir: dir.to_path_buf(),
             prefix: prefix.to_string(),

@@ -40,10 +40,9 @@
 //! or field value is [`VideoError::BadHeader`]; fields that disagree between frames, or bytes after
 //! the last frame, are [`VideoError::Inconsistent`].
 
-use std::fs::{self, File, OpenOptions};
+use std::fs::File;
 use std::io::{BufReader, BufWriter, ErrorKind, Read, Write};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
 
 use hdrkit_core::Radiance;
 
@@ -188,8 +187,6 @@ pub struct RawFrame {
     pub image: Radiance,
 }
 
-static COUNTER: AtomicU64 = AtomicU64::new(0);
-
 /// Writes a raw video frame by frame into a temporary file beside the destination, renamed over
 /// it by [`RawVideoWriter::finish`] once every declared frame is written. Dropping the writer
 /// without finishing (or a failed finish) removes the temporary file and leaves any existing file
@@ -198,7 +195,7 @@ static COUNTER: AtomicU64 = AtomicU64::new(0);
 pub struct RawVideoWriter {
     info: RawVideoInfo,
     dest: PathBuf,
-    temp: PathBuf,
+    temp: Option<hdrkit_io::TempFile>,
     out: Option<BufWriter<File>>,
     written: u32,
     plane: Vec<u8>,
@@ -208,11 +205,15 @@ impl RawVideoWriter {
     /// Starts a raw video at `path` with the given shared fields.
     pub fn create(path: &Path, info: RawVideoInfo) -> Result<RawVideoWriter> {
         info.validate()?;
-        let (file, temp) = create_temp(path)?;
+        let mut temp = hdrkit_io::TempFile::create(path)?;
+        let file = temp.file().try_clone().map_err(|e| VideoError::Io {
+            path: path.to_path_buf(),
+            source: e,
+        })?;
         let mut w = RawVideoWriter {
             info,
             dest: path.to_path_buf(),
-            temp,
+            temp: Some(temp),
             out: Some(BufWriter::with_capacity(1 << 16, file)),
             written: 0,
             plane: Vec::new(),
@@ -310,21 +311,12 @@ impl RawVideoWriter {
             path: dest.clone(),
             source: e,
         };
-        let file = out.into_inner().map_err(|e| io(e.into_error()))?;
-        file.sync_all().map_err(io)?;
-        drop(file);
-        fs::rename(&self.temp, &self.dest).map_err(io)?;
-        self.temp = PathBuf::new();
-        Ok(())
-    }
-}
-
-impl Drop for RawVideoWriter {
-    fn drop(&mut self) {
-        if !self.temp.as_os_str().is_empty() {
-            self.out = None;
-            let _ = fs::remove_file(&self.temp);
-        }
+        drop(out.into_inner().map_err(|e| io(e.into_error()))?);
+        let temp = self
+            .temp
+            .take()
+            .ok_or_else(|| VideoError::Parameter("the writer has failed earlier".into()))?;
+        Ok(temp.commit()?)
     }
 }
 
@@ -343,38 +335,6 @@ fn put(out: &mut Option<BufWriter<File>>, dest: &Path, bytes: &[u8]) -> Result<(
     Ok(())
 }
 
-/// A new, uniquely named temporary file in the destination's folder.
-fn create_temp(dest: &Path) -> Result<(File, PathBuf)> {
-    let dir = match dest.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let name = dest
-        .file_name()
-        .ok_or_else(|| VideoError::Parameter(format!("{} has no file name", dest.display())))?
-        .to_string_lossy()
-        .into_owned();
-    let pid = std::process::id();
-    for _ in 0..100 {
-        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-        let tmp = dir.join(format!(".{name}.{pid}-{n}.tmp"));
-        match OpenOptions::new().write(true).create_new(true).open(&tmp) {
-            Ok(f) => return Ok((f, tmp)),
-            Err(e) if e.kind() == ErrorKind::AlreadyExists => continue,
-            Err(e) => {
-                return Err(VideoError::Io {
-                    path: dest.to_path_buf(),
-                    source: e,
-                })
-            }
-        }
-    }
-    Err(VideoError::Io {
-        path: dest.to_path_buf(),
-        source: std::io::Error::other("cannot create a unique temporary file"),
-    })
-}
-
 /// Reads a raw video frame by frame from any byte stream.
 #[derive(Debug)]
 pub struct RawVideoReader<R: Read> {
@@ -388,7 +348,7 @@ pub struct RawVideoReader<R: Read> {
 impl RawVideoReader<BufReader<File>> {
     /// Opens a raw video file.
     pub fn open(path: &Path) -> Result<Self> {
-        let f = File::open(path).map_err(|e| VideoError::Io {
+        let f = hdrkit_io::inputs::open(path).map_err(|e| VideoError::Io {
             path: path.to_path_buf(),
             source: e,
         })?;

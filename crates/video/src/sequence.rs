@@ -82,7 +82,7 @@ impl TimesSpec {
 /// `PATH SECONDS` (an `hdrkit_io` exposure list) is also accepted; its time is taken and its path
 /// ignored (the frames come from the folder or pattern).
 pub fn read_times_file(path: &Path) -> Result<Vec<f64>> {
-    let bytes = std::fs::read(path).map_err(|e| VideoError::io(path, e))?;
+    let bytes = hdrkit_io::inputs::read(path).map_err(|e| VideoError::io(path, e))?;
     let text = String::from_utf8_lossy(&bytes);
     let mut out = Vec::new();
     for (i, raw) in text.lines().enumerate() {
@@ -613,7 +613,7 @@ impl ExrSequenceWriter {
                 "EXR sequence prefix {prefix:?} must be a non-empty file name"
             )));
         }
-        std::fs::create_dir_all(dir).map_err(|e| VideoError::io(dir, e))?;
+        hdrkit_io::create_output_dir(dir)?;
         let w = ExrSequenceWriter {
             dir: dir.to_path_buf(),
             prefix: prefix.to_string(),
