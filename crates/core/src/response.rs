@@ -40,6 +40,29 @@ impl Response {
         Ok(Response { bits, channels })
     }
 
+    /// Checks that every channel can order radiance: `f⁻¹` must rise from the first code to the
+    /// last. A constant, all-zero or reversed (decreasing) table would merge every pixel to the
+    /// same or an inverted value, so merges and response readers refuse it. Local dips are
+    /// allowed (recovered curves have them at the rarely used ends; calibrations repair them).
+    pub fn check_increasing(&self) -> Result<()> {
+        for (c, t) in self.channels.iter().enumerate() {
+            let (first, last) = (t[0], t[t.len() - 1]);
+            if last <= first {
+                let what = if t.iter().all(|&v| v == 0.0) {
+                    "is zero at every code".to_string()
+                } else if last == first {
+                    format!("is {first} at both the first and the last code (a constant curve?)")
+                } else {
+                    format!("decreases from {first} at code 0 to {last} at the last code")
+                };
+                return Err(CoreError::Response(format!(
+                    "channel {c} of the response {what}; f⁻¹ must increase with the code"
+                )));
+            }
+        }
+        Ok(())
+    }
+
     /// The linear response `f⁻¹(z) = z / (levels/2)`, so that the middle code maps to 1.
     pub fn linear(bits: u8, channels: usize) -> Result<Self> {
         let levels = 1usize << bits.min(16);

@@ -1,7 +1,6 @@
 //! Camera code images: PNG, TIFF and JPEG in, PNG and TIFF out.
 
-use std::fs::File;
-use std::io::{BufReader, Cursor};
+use std::io::Cursor;
 use std::path::Path;
 
 use hdrkit_core::{CodeData, CodeImage};
@@ -19,8 +18,8 @@ use crate::ext_lower;
 /// [`crate::read_radiance`]). Corrupt or truncated files give [`IoError::Decode`]; the decoders
 /// never panic through this call.
 pub fn read_codes(path: &Path) -> Result<CodeImage> {
-    let file = File::open(path).map_err(|e| IoError::io(path, e))?;
-    let mut reader = image::ImageReader::new(BufReader::new(file))
+    let bytes = crate::inputs::read(path).map_err(|e| IoError::io(path, e))?;
+    let mut reader = image::ImageReader::new(Cursor::new(&bytes[..]))
         .with_guessed_format()
         .map_err(|e| IoError::io(path, e))?;
     // The decoders check the declared size against the limits before allocating.
@@ -34,10 +33,30 @@ pub fn read_codes(path: &Path) -> Result<CodeImage> {
             "unsupported or unrecognised image format (expected PNG, TIFF or JPEG)",
         ));
     }
+    if reader.format() == Some(image::ImageFormat::Jpeg) {
+        check_jpeg_complete(path, &bytes)?;
+    }
     let img = no_panic(path, "image", || {
         reader.decode().map_err(|e| image_error(path, e))
     })?;
     dynamic_to_codes(path, img)
+}
+
+/// A JPEG's last scan must be followed by its end-of-image marker. The decoder fills a cut-off
+/// scan with grey and reports success, which would merge made-up pixels; inside entropy-coded
+/// data 0xFF is always stuffed, so an `FF D9` after the last start-of-scan (`FF DA`) can only be
+/// the real end.
+fn check_jpeg_complete(path: &Path, bytes: &[u8]) -> Result<()> {
+    let last_scan = bytes.windows(2).rposition(|w| w == [0xFF, 0xDA]);
+    let complete = last_scan.is_some_and(|s| bytes[s + 2..].windows(2).any(|w| w == [0xFF, 0xD9]));
+    if complete {
+        Ok(())
+    } else {
+        Err(IoError::decode(
+            path,
+            "the JPEG is truncated: its image data ends before the end-of-image marker",
+        ))
+    }
 }
 
 fn image_error(path: &Path, e: ImageError) -> IoError {

@@ -11,6 +11,11 @@ use crate::error::{IoError, Result};
 
 /// Parses one exposure time: a positive finite decimal (`0.5`, `2`, `1e-3`) or fraction
 /// (`1/30`, `1 / 30`, `2.5/100`).
+/// Shortest exposure time accepted, seconds.
+pub const MIN_TIME: f64 = 1e-12;
+/// Longest exposure time accepted, seconds (about 11.6 days).
+pub const MAX_TIME: f64 = 1e6;
+
 fn parse_time(s: &str) -> std::result::Result<f64, String> {
     let s = s.trim();
     if s.is_empty() {
@@ -36,6 +41,13 @@ fn parse_time(s: &str) -> std::result::Result<f64, String> {
     }
     if v <= 0.0 {
         return Err(format!("{s:?} is not a positive exposure time"));
+    }
+    // Real shutters span picoseconds (streak cameras) to days; outside that a time is a typo,
+    // and its reciprocal (radiance per second) would overflow f32.
+    if !(MIN_TIME..=MAX_TIME).contains(&v) {
+        return Err(format!(
+            "{s:?} = {v:e} s is outside {MIN_TIME:e}..={MAX_TIME:e} s"
+        ));
     }
     Ok(v)
 }
@@ -74,7 +86,7 @@ pub fn parse_times(s: &str) -> Result<Vec<f64>> {
 /// Errors ([`IoError::Exposures`]) name the file and the 1-based line. An empty list gives an
 /// empty vector.
 pub fn read_exposure_list(path: &Path) -> Result<Vec<(PathBuf, f64)>> {
-    let bytes = std::fs::read(path).map_err(|e| IoError::io(path, e))?;
+    let bytes = crate::inputs::read(path).map_err(|e| IoError::io(path, e))?;
     let text = String::from_utf8_lossy(&bytes);
     let base = path.parent().unwrap_or(Path::new(""));
     let mut out = Vec::new();

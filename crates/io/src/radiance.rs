@@ -59,7 +59,7 @@ pub fn write_radiance(path: &Path, img: &Radiance) -> Result<()> {
 }
 
 /// Writes a radiance map, choosing the format by extension (case-insensitive): `.hdr`/`.pic`
-/// (RGBE: negatives and NaN → 0, +∞ → the largest RGBE value, ≈1% precision), `.exr` (f32, or f16
+/// (RGBE: negative values refused, NaN → 0, +∞ → the largest RGBE value, ≈1% precision), `.exr` (f32, or f16
 /// with [`WriteOptions::exr_half`]), `.pfm` (f32, little-endian), `.tif`/`.tiff` (f32). The last three
 /// store every value as is, non-finite ones included. Other extensions are
 /// [`IoError::Unsupported`]. The write is atomic: on failure no file is left and an existing

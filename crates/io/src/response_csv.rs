@@ -12,7 +12,7 @@ use std::path::Path;
 
 /// Reads a response file in hdrkit's CSV form or OpenCV's headerless B,G,R table.
 pub fn read_response(path: &Path) -> Result<Response> {
-    let text = std::fs::read_to_string(path).map_err(|e| IoError::io(path, e))?;
+    let text = crate::inputs::read_to_string(path).map_err(|e| IoError::io(path, e))?;
     let bad = |line: usize, msg: String| IoError::decode(path, format!("line {line}: {msg}"));
     let mut lines = text
         .lines()
@@ -100,8 +100,11 @@ pub fn read_response(path: &Path) -> Result<Response> {
     if !header {
         tables.reverse(); // OpenCV stores B,G,R.
     }
-    Response::new(n.trailing_zeros() as u8, tables)
-        .map_err(|e| IoError::decode(path, e.to_string()))
+    let r = Response::new(n.trailing_zeros() as u8, tables)
+        .map_err(|e| IoError::decode(path, e.to_string()))?;
+    r.check_increasing()
+        .map_err(|e| IoError::decode(path, e.to_string()))?;
+    Ok(r)
 }
 
 /// Writes `response` in hdrkit's CSV form (atomically). Values are written with full precision.
@@ -141,8 +144,8 @@ mod tests {
             8,
             vec![
                 (0..256).map(|z| z as f64 * 0.1).collect(),
-                vec![1.0; 256],
-                vec![2.5; 256],
+                (0..256).map(|z| 1.0 + z as f64).collect(),
+                (0..256).map(|z| 2.5 + z as f64).collect(),
             ],
         )
         .unwrap();
@@ -153,12 +156,14 @@ mod tests {
         assert_eq!(read_response(&p).unwrap(), r);
         // Headerless OpenCV table: B;G;R with trailing separators.
         let q = dir.path().join("cv.csv");
-        let body: String = (0..256).map(|z| format!("3.0e-07; 1; {};\n", z)).collect();
+        let body: String = (0..256)
+            .map(|z| format!("{:e}; {}; {};\n", 3.0e-7 * (z + 1) as f64, z + 1, z))
+            .collect();
         std::fs::write(&q, body).unwrap();
         let r = read_response(&q).unwrap();
         assert_eq!(
             (r.channel(0)[7], r.channel(1)[7], r.channel(2)[7]),
-            (7.0, 1.0, 3.0e-7)
+            (7.0, 8.0, 3.0e-7 * 8.0)
         );
     }
 

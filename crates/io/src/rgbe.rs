@@ -25,7 +25,9 @@
 //! # Writer
 //! `#?RADIANCE`, `FORMAT=32-bit_rle_rgbe`, `SOFTWARE=hdrkit`, `-Y H +X W`; new-style RLE for
 //! 8 ≤ W ≤ 32767, flat pixels otherwise. Grey images are written as R = G = B. Each component is
-//! first made representable: negative values, −∞ and NaN become 0; values above the largest
+//! first made representable: negative values (−∞ included) are refused, since RGBE has no sign
+//! and they would silently become 0; NaN becomes 0 (callers refuse non-finite maps unless asked
+//! to keep them); values above the largest
 //! RGBE value 255 · 2^119 ≈ 1.69e38, including +∞, become that value. Mantissas are rounded to
 //! nearest (relative error ≤ half a step, i.e. ≤ 1/256 of the pixel's largest component) and kept
 //! ≤ 255; a pixel whose largest component is below 1e-32 is stored as zero.
@@ -42,13 +44,14 @@ pub const RGBE_MAX: f32 = 255.0 * (1u128 << 119) as f32;
 
 /// Reads a Radiance RGBE file (see the [module docs](self) for what is accepted).
 pub fn read_hdr(path: &Path) -> Result<Radiance> {
-    let bytes = std::fs::read(path).map_err(|e| IoError::io(path, e))?;
+    let bytes = crate::inputs::read(path).map_err(|e| IoError::io(path, e))?;
     decode(&bytes).map_err(|e| e.at(path))
 }
 
 /// Writes a 1- or 3-channel image as a Radiance RGBE file, atomically (see the
 /// [module docs](self) for the encoding and its treatment of negative and non-finite values).
 pub fn write_hdr(path: &Path, img: &Radiance) -> Result<()> {
+    crate::check_output(path)?;
     let bytes = encode(img).map_err(|m| IoError::encode(path, m))?;
     write_atomic_with(path, |w| {
         w.write_all(&bytes).map_err(|e| IoError::io(path, e))
@@ -366,6 +369,17 @@ pub(crate) fn encode(img: &Radiance) -> std::result::Result<Vec<u8>, String> {
     }
     if w == 0 || h == 0 {
         return Err(format!("cannot store a {w}x{h} image"));
+    }
+    // RGBE has no sign: a negative value would silently become 0.
+    if let Some(i) = img.data().iter().position(|&v| v < 0.0) {
+        let px = i / c;
+        return Err(format!(
+            "Radiance RGBE cannot store the negative value {} at pixel ({}, {}); clamp the map \
+             or write .exr, .pfm or .tif",
+            img.data()[i],
+            px % w,
+            px / w
+        ));
     }
     let mut out = Vec::with_capacity(64 + w * h * 4);
     out.extend_from_slice(b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\nSOFTWARE=hdrkit\n\n");

@@ -155,8 +155,8 @@ fn writer_non_finite_policy() {
         f32::NAN,
         1.0,
         2.0,
-        -5.0,
-        f32::NEG_INFINITY,
+        f32::NAN,
+        0.0,
         0.5,
         f32::INFINITY,
         0.0,
@@ -165,8 +165,19 @@ fn writer_non_finite_policy() {
         1.0,
         1.0,
     ];
-    let img = Radiance::from_vec(4, 1, 3, data).unwrap();
+    let img = Radiance::from_vec(4, 1, 3, data.clone()).unwrap();
     let p = d.path().join("nonfinite.hdr");
+    // RGBE has no sign: negative values (−∞ too) are refused, naming the pixel.
+    for bad in [-5.0, f32::NEG_INFINITY] {
+        let mut v = data.clone();
+        v[4] = bad;
+        let e = write_radiance(&p, &Radiance::from_vec(4, 1, 3, v).unwrap()).unwrap_err();
+        assert!(
+            e.to_string().contains("negative") && e.to_string().contains("(1, 0)"),
+            "{e}"
+        );
+        assert!(!p.exists());
+    }
     write_radiance(&p, &img).unwrap();
     let back = read_radiance(&p).unwrap();
     let v = back.data();

@@ -22,6 +22,7 @@ pub(crate) struct Tables {
 
 impl Tables {
     pub fn new(stack: &ExposureStack, response: &Response, weight: Weight) -> Result<Tables> {
+        response.check_increasing()?;
         let r = response
             .resample(stack.bits())?
             .with_channels(stack.channels())?;

@@ -110,6 +110,7 @@ fn smoothstep(u: f64) -> f64 {
 
 impl NoiseTables {
     fn new(stack: &ExposureStack, response: &Response) -> Result<Self> {
+        response.check_increasing()?;
         let r = response
             .resample(stack.bits())?
             .with_channels(stack.channels())?;

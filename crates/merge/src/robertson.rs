@@ -112,6 +112,7 @@ impl<'a> RobertsonKernel<'a> {
         masks: Option<&'a [Image<u8>]>,
     ) -> Result<Self> {
         check_masks(stack, masks)?;
+        response.check_increasing()?;
         let r = response
             .resample(stack.bits())?
             .with_channels(stack.channels())?;

@@ -25,6 +25,11 @@ use crate::fit::{Fit, Model};
 use hdrkit_core::{CodeImage, Radiance, Response};
 use std::path::Path;
 
+/// Smallest accepted [`Calibration::scale`], cd/m² per unit of relative radiance.
+pub const MIN_SCALE: f64 = 1e-20;
+/// Largest accepted [`Calibration::scale`]: relative radiance up to 1e18 then stays within f32.
+pub const MAX_SCALE: f64 = 1e20;
+
 /// The `format` string of a calibration file.
 pub const FORMAT: &str = "hdrkit-photometric-calibration";
 
@@ -176,9 +181,33 @@ impl Calibration {
         if self.version != 1 {
             return bad(format!("version {} is not supported (1 is)", self.version));
         }
-        Encoding::parse(&self.encoding)?;
-        if !(self.scale.is_finite() && self.scale > 0.0) {
-            return bad(format!("scale {} is not positive", self.scale));
+        let encoding = Encoding::parse(&self.encoding)?;
+        if !(1..=16).contains(&self.bits) {
+            return bad(format!("bits {} is outside 1..=16", self.bits));
+        }
+        if self.bits != encoding.bits() {
+            return bad(format!(
+                "bits {} disagrees with the {}-bit encoding '{}'",
+                self.bits,
+                encoding.bits(),
+                self.encoding
+            ));
+        }
+        if !matches!(self.channels, 1 | 3) {
+            return bad(format!("channels {} is not 1 or 3", self.channels));
+        }
+        // cd/m² per relative unit: beyond this range a radiance map overflows or underflows f32.
+        if !(self.scale.is_finite() && (MIN_SCALE..=MAX_SCALE).contains(&self.scale)) {
+            return bad(format!(
+                "scale {} is outside {MIN_SCALE:e}..={MAX_SCALE:e} cd/m² per unit",
+                self.scale
+            ));
+        }
+        if !(self.mean_relative_error.is_finite() && self.mean_relative_error >= 0.0) {
+            return bad(format!(
+                "mean_relative_error {} is not a finite non-negative number",
+                self.mean_relative_error
+            ));
         }
         let [lo, hi] = self.luminance_range;
         if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && hi >= lo) {
@@ -187,12 +216,23 @@ impl Calibration {
             ));
         }
         if let Some(t) = &self.response {
-            Response::new(self.bits, t.clone())?;
+            if t.len() != self.channels {
+                return bad(format!(
+                    "{} response tables for {} channels",
+                    t.len(),
+                    self.channels
+                ));
+            }
+            Response::new(self.bits, t.clone())?.check_increasing()?;
         }
         match (self.kind, &self.fit) {
             (Kind::Fit, None) => return bad("a fit calibration without a 'fit'".into()),
             (Kind::Fit, Some(f))
-                if !(f.a.is_finite() && f.a != 0.0 && f.b.is_finite() && f.g > 0.0) =>
+                if !(f.a.is_finite()
+                    && f.a != 0.0
+                    && f.b.is_finite()
+                    && f.g.is_finite()
+                    && f.g > 0.0) =>
             {
                 return bad(format!(
                     "fit parameters a {} b {} g {} are unusable",
@@ -249,7 +289,7 @@ impl Calibration {
             path: path.into(),
             msg,
         };
-        let text = std::fs::read_to_string(path).map_err(|e| file(e.to_string()))?;
+        let text = hdrkit_io::inputs::read_to_string(path).map_err(|e| file(e.to_string()))?;
         let c: Calibration = serde_json::from_str(&text)
             .map_err(|e| file(format!("not a photometric calibration file: {e}")))?;
         c.validate().map_err(|e| file(e.to_string()))?;

@@ -15,6 +15,7 @@ mod encode;
 mod exposure;
 mod gamma;
 mod mantiuk;
+mod params;
 mod reinhard;
 mod reinhard_local;
 mod retina;
@@ -30,6 +31,7 @@ pub use retina::*;
 
 pub use encode::{encode_u16, encode_u8, Encoding};
 pub use gamma::gamma_minmax;
+pub use params::{validate_gamma, ParamError, Validate, MAX_SATURATION};
 pub use reinhard::{reinhard_global, ReinhardParams, ReinhardReport};
 
 /// Replaces each pixel's luminance `l_in` by `l_out`, keeping colour ratios (saturation 1):
