@@ -64,9 +64,9 @@ pub struct StackArgs {
 }
 
 impl StackArgs {
-    /// Resolves times with their precedence, refuses an `output` that is one of the inputs, and
-    /// decodes every image into a validated stack.
-    pub fn load(&self, output: Option<&Path>) -> Result<ExposureStack> {
+    /// Resolves times with their precedence, checks the command's `outputs` against the inputs,
+    /// and decodes every image into a validated stack.
+    pub fn load(&self, outputs: &Outputs) -> Result<ExposureStack> {
         if self.images.is_empty() && self.exposures.is_none() {
             anyhow::bail!("no images given: pass IMAGES... or --exposures FILE");
         }
@@ -80,9 +80,7 @@ impl StackArgs {
             .map(|(p, _)| p.clone())
             .chain(self.exposures.clone())
             .collect();
-        if let Some(out) = output {
-            check_output_not_input(out, &inputs)?;
-        }
+        outputs.check(&inputs)?;
         let stack = self.declare_bits(hdrkit_io::load_stack(&list)?)?;
         stack.check_exposure_order()?;
         if self.align.is_none() {
@@ -110,11 +108,11 @@ impl StackArgs {
     }
 
     /// The images alone, in the order given, for work that needs no exposure times (fusion).
-    pub fn load_untimed(&self, output: &Path) -> Result<Vec<hdrkit_core::CodeImage>> {
+    pub fn load_untimed(&self, outputs: &Outputs) -> Result<Vec<hdrkit_core::CodeImage>> {
         if self.images.is_empty() {
             anyhow::bail!("no images given: pass IMAGES...");
         }
-        check_output_not_input(output, &self.images)?;
+        outputs.check(&self.images)?;
         self.images
             .iter()
             .map(|p| {
@@ -227,17 +225,108 @@ pub fn progress_bar(ctx: &Ctx, total: u64, what: &str) -> ProgressBar {
     bar
 }
 
-/// Refuses to write an output over one of the inputs.
-pub fn check_output_not_input(out: &Path, inputs: &[PathBuf]) -> Result<()> {
-    let canon = |p: &Path| std::fs::canonicalize(p).ok();
-    if let Some(o) = canon(out) {
-        if inputs
-            .iter()
-            .any(|i| canon(i).as_deref() == Some(o.as_path()))
-        {
-            anyhow::bail!("{}: output would overwrite an input", out.display());
+/// How an output is written, for checking its name before any work.
+#[derive(Clone, Copy, Debug)]
+pub enum Format {
+    /// A radiance map by extension (`hdrkit_io::write_radiance`).
+    Radiance,
+    /// A PNG picture.
+    Png,
+    /// Integer codes: PNG or TIFF (`hdrkit_io::write_codes`).
+    Codes,
+    /// A folder, created if needed.
+    Folder,
+    /// Any name (a text file such as a response table).
+    Any,
+}
+
+/// Every output of a command, checked together before any work: each name suits its format,
+/// each is absent or a regular file in an existing folder (never a device, FIFO, socket or link),
+/// none is an input (compared as files, through links) and no two are the same file.
+#[derive(Default)]
+pub struct Outputs<'a> {
+    list: Vec<(&'a Path, Format)>,
+}
+
+impl<'a> Outputs<'a> {
+    /// No outputs yet.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Adds an output.
+    pub fn with(mut self, path: &'a Path, format: Format) -> Self {
+        self.list.push((path, format));
+        self
+    }
+
+    /// Adds an optional output.
+    pub fn with_opt(self, path: Option<&'a PathBuf>, format: Format) -> Self {
+        match path {
+            Some(p) => self.with(p, format),
+            None => self,
         }
     }
+
+    /// Checks the outputs against each other and against `inputs`.
+    pub fn check(&self, inputs: &[PathBuf]) -> Result<()> {
+        let mut files = Vec::new();
+        for &(path, format) in &self.list {
+            let exts: &[&str] = match format {
+                Format::Radiance => {
+                    hdrkit_io::check_radiance_output(path)?;
+                    &[]
+                }
+                Format::Png => &["png"],
+                Format::Codes => &["png", "tif", "tiff"],
+                Format::Any => &[],
+                Format::Folder => {
+                    check_folder_output(path, inputs)?;
+                    continue;
+                }
+            };
+            if !exts.is_empty() && !exts.contains(&extension(path).as_str()) {
+                anyhow::bail!(
+                    "{}: unsupported output name: this output is written as {}; name it .{}",
+                    path.display(),
+                    exts[0].to_ascii_uppercase(),
+                    exts.join(" or .")
+                );
+            }
+            files.push(path);
+        }
+        let inputs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
+        hdrkit_io::check_outputs(&files, &inputs)?;
+        Ok(())
+    }
+}
+
+/// An output folder must be a folder or absent, and not an input.
+fn check_folder_output(dir: &Path, inputs: &[PathBuf]) -> Result<()> {
+    match std::fs::symlink_metadata(dir) {
+        Ok(m) if m.is_dir() => Ok(()),
+        Ok(m) if m.file_type().is_symlink() && dir.is_dir() => Ok(()),
+        Ok(_) => anyhow::bail!(
+            "{}: the output folder is a file, not a folder",
+            dir.display()
+        ),
+        Err(_) => {
+            let canon = |p: &Path| std::fs::canonicalize(p).ok();
+            if inputs
+                .iter()
+                .any(|i| canon(i).is_some() && canon(i) == canon(dir))
+            {
+                anyhow::bail!("{}: output would overwrite an input", dir.display());
+            }
+            Ok(())
+        }
+    }
+}
+
+/// Refuses to write `out` over one of the inputs (a command with one output; see [`Outputs`]).
+pub fn check_output_not_input(out: &Path, inputs: &[PathBuf]) -> Result<()> {
+    let inputs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
+    hdrkit_io::check_outputs(&[out], &inputs)?;
     Ok(())
 }
 

@@ -100,6 +100,16 @@ fn main() -> std::process::ExitCode {
             eprintln!("hdrkit: warning: cannot set {n} threads: {e}");
         }
     }
+    // A command's outputs are all-or-nothing: they are renamed into place together when it
+    // succeeds, and an error, a panic or a SIGINT/SIGTERM removes them and the folders it made.
+    if let Err(e) = ctrlc::set_handler(|| {
+        hdrkit_io::abort_outputs();
+        eprintln!("hdrkit: interrupted; unfinished outputs removed");
+        std::process::exit(130);
+    }) {
+        eprintln!("hdrkit: warning: cannot install the interrupt handler: {e}");
+    }
+    let outputs = hdrkit_io::OutputTransaction::begin();
     let ctx = common::Ctx { json: cli.json };
     let result = match cli.command {
         Command::Calibrate(a) => cmd::calibrate::run(&ctx, a),
@@ -120,7 +130,7 @@ fn main() -> std::process::ExitCode {
         Command::Demo(a) => cmd::demo::run(&ctx, a),
         Command::Bench(a) => cmd::bench::run(&ctx, a),
     };
-    match result {
+    match result.and_then(|()| Ok(outputs.commit()?)) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             // The cause chain, without repeating a cause that a message already quotes.

@@ -1,6 +1,6 @@
 //! `hdrkit calibrate`: recover the inverse camera response from an exposure stack.
 
-use crate::common::{say, Ctx, StackArgs};
+use crate::common::{say, Ctx, Format, Outputs, StackArgs};
 use anyhow::{Context, Result};
 use clap::{Args as ClapArgs, ValueEnum};
 use hdrkit_calibrate::robertson::RobertsonParams;
@@ -483,12 +483,21 @@ pub fn write_plot(
     reference: Option<&Response>,
 ) -> Result<()> {
     let png = hdrkit_viz::response_plot_png(response, reference)?;
+    if !crate::common::is_png(path) {
+        anyhow::bail!(
+            "{}: unsupported: the plot is a PNG picture; name it .png",
+            path.display()
+        );
+    }
     hdrkit_io::write_atomic_bytes(path, &png)?;
     Ok(())
 }
 
 pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
-    let stack = a.stack.load(Some(&a.output))?;
+    let outputs = Outputs::new()
+        .with(&a.output, Format::Any)
+        .with_opt(a.plot.as_ref(), Format::Png);
+    let stack = a.stack.load(&outputs)?;
     let method = match a.method {
         Some(m) => m,
         None => a.calib.method()?,

@@ -1,8 +1,8 @@
 //! `hdrkit capture`: synchronised stereo capture (seed 002 §2.5) from two virtual cameras
 //! looking at a layered scene with known depth and a moving object.
 
-use crate::common::{read_radiance, say, CameraArgs, Ctx};
-use anyhow::{bail, Context, Result};
+use crate::common::{read_radiance, say, CameraArgs, Ctx, Format, Outputs};
+use anyhow::{bail, Result};
 use clap::{Args as ClapArgs, ValueEnum};
 use hdrkit_video::{
     capture_with, CaptureConfig, CapturedFrame, LayeredScene, SyncMode, Timing, View, VirtualCamera,
@@ -90,6 +90,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
     if !a.virtual_cameras {
         bail!("only virtual cameras are supported: add --virtual");
     }
+    Outputs::new().with(&a.out, Format::Folder).check(&[])?;
     let times = hdrkit_io::parse_times(&a.times)?;
     let cycles = match a.mode {
         Mode::Temporal => vec![times.clone(), times.clone()],
@@ -133,18 +134,15 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
             Sync::Free => SyncMode::Free,
         },
     };
-    std::fs::create_dir_all(&a.out)
-        .with_context(|| format!("{}: cannot create folder", a.out.display()))?;
+    hdrkit_io::create_output_dir(&a.out)?;
     let views = [View::Left, View::Right];
     for v in views {
         let dir = a.out.join(view_name(v));
-        std::fs::create_dir_all(&dir)
-            .with_context(|| format!("{}: cannot create folder", dir.display()))?;
+        hdrkit_io::create_output_dir(&dir)?;
     }
     if a.truth {
         let dir = a.out.join("truth");
-        std::fs::create_dir_all(&dir)
-            .with_context(|| format!("{}: cannot create folder", dir.display()))?;
+        hdrkit_io::create_output_dir(&dir)?;
     }
     // Frames go to disk as they are grabbed, on their camera's thread: a long capture keeps one
     // frame per camera in memory.

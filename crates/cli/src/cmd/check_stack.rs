@@ -37,7 +37,7 @@ pub struct Args {
 }
 
 pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
-    let stack = a.stack.load(None)?;
+    let stack = a.stack.load(&crate::common::Outputs::new())?;
     let fixed = a
         .response
         .as_deref()

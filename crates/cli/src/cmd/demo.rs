@@ -2,8 +2,8 @@
 
 use crate::cmd::calibrate::{calibrate, write_plot, CalibArgs};
 use crate::cmd::merge::{merge_with, Method as MergeMethod};
-use crate::common::{progress_bar, say, Ctx};
-use anyhow::{Context, Result};
+use crate::common::{progress_bar, say, Ctx, Format, Outputs};
+use anyhow::Result;
 use clap::Args as ClapArgs;
 use hdrkit_tonemap::{encode_u8, reinhard_global, Encoding, ReinhardParams};
 use serde_json::json;
@@ -58,9 +58,9 @@ pub struct Args {
 }
 
 pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
+    Outputs::new().with(&a.out, Format::Folder).check(&[])?;
     let input = a.out.join("input");
-    std::fs::create_dir_all(&input)
-        .with_context(|| format!("{}: cannot create folder", input.display()))?;
+    hdrkit_io::create_output_dir(&input)?;
     let mut list = Vec::new();
     for (name, bytes, t) in SAMPLE {
         let p = input.join(name);

@@ -1,7 +1,7 @@
 //! `hdrkit merge`: an exposure stack to one radiance map.
 
 use crate::cmd::calibrate::{calibrate, CalibArgs, CalibrationArg};
-use crate::common::{progress_bar, read_response_for, say, Ctx, StackArgs};
+use crate::common::{progress_bar, read_response_for, say, Ctx, Format, Outputs, StackArgs};
 use anyhow::Result;
 use clap::{Args as ClapArgs, ValueEnum};
 use hdrkit_core::{ExposureStack, Image, Response, Weight};
@@ -143,18 +143,23 @@ pub fn merge_with(
 /// Exposure fusion: the frames need no times (EXIF or --times are used only to order them).
 fn run_mertens(ctx: &Ctx, a: &Args) -> Result<()> {
     let picture = crate::common::is_png(&a.output);
-    if !picture {
-        hdrkit_io::check_radiance_output(&a.output)?;
-    }
+    let outputs = Outputs::new().with(
+        &a.output,
+        if picture {
+            Format::Png
+        } else {
+            Format::Radiance
+        },
+    );
     if a.response.is_some() || a.uncertainty.is_some() || a.mask.is_some() || a.deghost {
         anyhow::bail!("--response, --uncertainty, --mask and --deghost do not apply to mertens");
     }
     let clock = Instant::now();
     let untimed = a.stack.times.is_none() && a.stack.exposures.is_none();
-    let images = match a.stack.load(Some(&a.output)) {
+    let images = match a.stack.load(&outputs) {
         Ok(stack) => stack.frames().iter().map(|f| f.image.clone()).collect(),
         // Fusion does not need times: frames without EXIF are fused in the order given.
-        Err(_) if untimed && a.stack.align.is_none() => a.stack.load_untimed(&a.output)?,
+        Err(_) if untimed && a.stack.align.is_none() => a.stack.load_untimed(&outputs)?,
         Err(e) => return Err(e),
     };
     let decode_ms = ms(clock);
@@ -214,13 +219,13 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
     if a.method == Method::Mertens {
         return run_mertens(ctx, &a);
     }
-    hdrkit_io::check_radiance_output(&a.output)?;
-    if let Some(u) = &a.uncertainty {
-        if a.method != Method::NoiseOptimal {
-            anyhow::bail!("--uncertainty needs --method noise-optimal");
-        }
-        hdrkit_io::check_radiance_output(u)?;
+    if a.uncertainty.is_some() && a.method != Method::NoiseOptimal {
+        anyhow::bail!("--uncertainty needs --method noise-optimal");
     }
+    let outputs = Outputs::new()
+        .with(&a.output, Format::Radiance)
+        .with_opt(a.uncertainty.as_ref(), Format::Radiance)
+        .with_opt(a.mask.as_ref(), Format::Png);
     // `--calibration cal.json` is the same as `--calibration-file cal.json`.
     let calibration_file = match (&a.calibration_file, &a.calib.calibration) {
         (Some(p), _) | (None, CalibrationArg::File(p)) => Some(p.clone()),
@@ -239,7 +244,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         }
     }
     let clock = Instant::now();
-    let stack = a.stack.load(Some(&a.output))?;
+    let stack = a.stack.load(&outputs)?;
     let decode_ms = ms(clock);
     let clock = Instant::now();
     let photometric_response = match (&photometric, &a.response) {

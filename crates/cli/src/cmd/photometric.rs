@@ -1,7 +1,7 @@
 //! `hdrkit photometric`: absolute luminance (cd/m²) from any camera, HDR sensors included.
 
 use crate::cmd::calibrate::{calibrate, CalibArgs, Method as CalibMethod};
-use crate::common::{check_output_not_input, parse_f64_pair, say, Ctx, StackArgs};
+use crate::common::{parse_f64_pair, say, Ctx, Format, Outputs, StackArgs};
 use anyhow::{Context, Result};
 use clap::{Args as ClapArgs, Subcommand, ValueEnum};
 use hdrkit_core::Radiance;
@@ -177,19 +177,11 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
 }
 
 impl ReportArgs {
-    /// Fails before any work when a figure is not given a .png name.
-    fn check(&self) -> Result<()> {
-        for (p, what) in [(&self.figure4, "--figure4"), (&self.figure5, "--figure5")] {
-            if let Some(p) = p {
-                if !crate::common::is_png(p) {
-                    anyhow::bail!(
-                        "{}: {what} is written as PNG; give a .png name",
-                        p.display()
-                    );
-                }
-            }
-        }
-        Ok(())
+    /// The figures (PNG) and the table, for the command's output check.
+    fn outputs<'a>(&'a self, o: Outputs<'a>) -> Outputs<'a> {
+        o.with_opt(self.figure4.as_ref(), Format::Png)
+            .with_opt(self.figure5.as_ref(), Format::Png)
+            .with_opt(self.table.as_ref(), Format::Any)
     }
 
     /// Figures and table, written only after everything else succeeded.
@@ -211,7 +203,9 @@ impl ReportArgs {
 }
 
 fn fit(ctx: &Ctx, a: FitArgs) -> Result<()> {
-    a.reports.check()?;
+    a.reports
+        .outputs(Outputs::new().with_opt(a.output.as_ref(), Format::Any))
+        .check(std::slice::from_ref(&a.points))?;
     let model = a.model.model();
     let encoding = match &a.encoding {
         Some(e) => Encoding::parse(e)?,
@@ -241,7 +235,6 @@ fn fit(ctx: &Ctx, a: FitArgs) -> Result<()> {
         })
         .collect();
     if let Some(out) = &a.output {
-        check_output_not_input(out, std::slice::from_ref(&a.points))?;
         let mut cal = Calibration::from_fit(&encoding, &f);
         cal.notes.push(format!(
             "{} fitted to {} points of {}",
@@ -322,7 +315,6 @@ fn measure(
 }
 
 fn calibrate_cmd(ctx: &Ctx, a: CalibrateArgs) -> Result<()> {
-    a.reports.check()?;
     let stack_given = !a.stack.images.is_empty() || a.stack.exposures.is_some();
     let modes = usize::from(!a.radiance.is_empty())
         + usize::from(!a.codes.is_empty())
@@ -338,7 +330,11 @@ fn calibrate_cmd(ctx: &Ctx, a: CalibrateArgs) -> Result<()> {
     let mut inputs: Vec<PathBuf> = vec![a.patches.clone()];
     inputs.extend(a.radiance.iter().chain(&a.codes).map(|s| split_cond(s).1));
     inputs.extend(a.stack.images.iter().cloned());
-    check_output_not_input(&a.output, &inputs)?;
+    inputs.extend(a.stack.exposures.iter().cloned());
+    let outputs = a
+        .reports
+        .outputs(Outputs::new().with(&a.output, Format::Any));
+    outputs.check(&inputs)?;
     let patches = ph::read_patches(&a.patches)?;
     let mut notes = Vec::new();
     let mut encoding = a.encoding.as_deref().map(Encoding::parse).transpose()?;
@@ -385,7 +381,7 @@ fn calibrate_cmd(ctx: &Ctx, a: CalibrateArgs) -> Result<()> {
         let codes = measure(&patches, &raw, &a.patches)?;
         Measured { values, codes }
     } else {
-        let stack = a.stack.load(Some(&a.output))?;
+        let stack = a.stack.load(&outputs)?;
         let enc = match encoding {
             Some(e) => e,
             None => Encoding::Linear { bits: stack.bits() },
@@ -534,10 +530,11 @@ fn calibrate_cmd(ctx: &Ctx, a: CalibrateArgs) -> Result<()> {
 }
 
 fn decode(ctx: &Ctx, a: DecodeArgs) -> Result<()> {
-    hdrkit_io::check_radiance_output(&a.output)?;
     let mut inputs = vec![a.input.clone()];
     inputs.extend(a.calibration.clone());
-    check_output_not_input(&a.output, &inputs)?;
+    Outputs::new()
+        .with(&a.output, Format::Radiance)
+        .check(&inputs)?;
     let enc = Encoding::parse(&a.encoding)?;
     let exposure = ph::Exposure::parse(&a.exposure)?.relative()?;
     let img = hdrkit_io::read_codes(&a.input)?;

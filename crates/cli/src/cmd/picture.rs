@@ -1,8 +1,6 @@
 //! `hdrkit picture`: pictures of radiance maps and stacks (false colour, histogram, contact sheet).
 
-use crate::common::{
-    check_output_not_input, is_png, parse_f64_pair, read_any_image, read_radiance, say, Ctx,
-};
+use crate::common::{parse_f64_pair, read_any_image, read_radiance, say, Ctx, Format, Outputs};
 use anyhow::Result;
 use clap::{Args as ClapArgs, Subcommand, ValueEnum};
 use hdrkit_core::{CodeImage, Radiance};
@@ -149,10 +147,7 @@ pub struct ContactArgs {
 }
 
 fn check_png(out: &Path, inputs: &[PathBuf]) -> Result<()> {
-    if !is_png(out) {
-        anyhow::bail!("{}: pictures are written as PNG (use .png)", out.display());
-    }
-    check_output_not_input(out, inputs)
+    Outputs::new().with(out, Format::Png).check(inputs)
 }
 
 fn write_png(out: &Path, img: &viz::RgbImage) -> Result<()> {
@@ -274,10 +269,6 @@ fn radiance_to_rgb8(img: &Radiance) -> Result<viz::RgbImage> {
 }
 
 fn contact_sheet(ctx: &Ctx, a: ContactArgs) -> Result<()> {
-    let mut inputs = a.images.clone();
-    inputs.extend(a.result.clone());
-    inputs.extend(a.exposures.clone());
-    check_png(&a.output, &inputs)?;
     if a.images.is_empty() && a.exposures.is_none() {
         anyhow::bail!("no images given: pass IMAGES... or --exposures FILE");
     }
@@ -288,6 +279,10 @@ fn contact_sheet(ctx: &Ctx, a: ContactArgs) -> Result<()> {
             Err(e) if a.times.is_some() || a.exposures.is_some() => return Err(e.into()),
             Err(_) => a.images.iter().map(|p| (p.clone(), None)).collect(),
         };
+    let mut inputs: Vec<PathBuf> = frames.iter().map(|(p, _)| p.clone()).collect();
+    inputs.extend(a.result.clone());
+    inputs.extend(a.exposures.clone());
+    check_png(&a.output, &inputs)?;
     let mut thumbs = Vec::with_capacity(frames.len());
     for (path, t) in &frames {
         let codes = hdrkit_io::read_codes(path)?;

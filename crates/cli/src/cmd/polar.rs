@@ -1,6 +1,6 @@
 //! `hdrkit polar`: polarization cameras — angle planes, Stokes maps, single-shot HDR, dynamic range.
 
-use crate::common::{check_output_not_input, is_png, parse_f64_pair, say, Ctx};
+use crate::common::{is_png, parse_f64_pair, say, Ctx, Format, Outputs};
 use anyhow::Result;
 use clap::{Args as ClapArgs, Subcommand, ValueEnum};
 use hdrkit_core::{CodeData, CodeImage, Image, Radiance, Response};
@@ -135,7 +135,8 @@ impl PolarInput {
     /// One code sample per angle per calculation unit (colour: each plane still Bayer).
     fn codes(&self) -> Result<pol::AngleCodes> {
         Ok(match self.mosaic()? {
-            Some(m) => pol::split_superpixel(&m, &self.layout()?)?,
+            Some(m) => pol::split_superpixel(&m, &self.layout()?)
+                .map_err(|e| anyhow::anyhow!("{}: {e}", self.inputs[0].display()))?,
             None => {
                 let p: Vec<&Path> = self.inputs.iter().map(PathBuf::as_path).collect();
                 pol::read_angle_set([p[0], p[1], p[2], p[3]], &self.format())?
@@ -153,7 +154,9 @@ impl PolarInput {
             let m = self.mosaic()?.ok_or_else(|| {
                 anyhow::anyhow!("--demosaic bilinear needs one mosaic, not per-angle images")
             })?;
-            return Ok((pol::demosaic_bilinear(&m, &self.layout()?)?, m.bits()));
+            let planes = pol::demosaic_bilinear(&m, &self.layout()?)
+                .map_err(|e| anyhow::anyhow!("{}: {e}", self.inputs[0].display()))?;
+            return Ok((planes, m.bits()));
         }
         let codes = self.codes()?;
         let planes = match self.fmt.colour {
@@ -327,12 +330,22 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
     }
 }
 
-/// Picture outputs are PNG; value outputs any radiance format. Checked before any work.
-fn check_map_output(p: &Path, inputs: &[PathBuf]) -> Result<()> {
-    if !is_png(p) {
-        hdrkit_io::check_radiance_output(p)?;
+/// `PREFIX_tail`: a file beside the prefix, named from it (`fallback` when it has no name).
+fn prefixed(prefix: &Path, tail: &str, fallback: &str) -> PathBuf {
+    let stem = prefix
+        .file_name()
+        .and_then(|n| n.to_str())
+        .unwrap_or(fallback);
+    prefix.with_file_name(format!("{stem}_{tail}"))
+}
+
+/// Picture outputs are PNG; value outputs any radiance format.
+fn map_format(p: &Path) -> Format {
+    if is_png(p) {
+        Format::Png
+    } else {
+        Format::Radiance
     }
-    check_output_not_input(p, inputs)
 }
 
 /// Rounds linear code values back to codes of `bits` (for writing planes as images).
@@ -358,22 +371,33 @@ fn to_codes(img: &Radiance, bits: u8) -> Result<CodeImage> {
 }
 
 fn split(ctx: &Ctx, a: SplitArgs) -> Result<()> {
+    let paths: Vec<PathBuf> = pol::ANGLES_DEG
+        .iter()
+        .map(|&deg| {
+            let name = format!(
+                "{}_{:03}.png",
+                a.output
+                    .file_name()
+                    .and_then(|n| n.to_str())
+                    .unwrap_or("angle"),
+                deg as u32
+            );
+            a.output.with_file_name(name)
+        })
+        .collect();
+    if let Some(dir) = paths[0].parent().filter(|d| !d.as_os_str().is_empty()) {
+        Outputs::new()
+            .with(dir, Format::Folder)
+            .check(&a.input.inputs)?;
+        hdrkit_io::create_output_dir(dir)?;
+    }
+    paths
+        .iter()
+        .fold(Outputs::new(), |o, p| o.with(p, Format::Png))
+        .check(&a.input.inputs)?;
     let (planes, bits) = a.input.planes(a.demosaic == Demosaic::Bilinear)?;
     let mut written = Vec::new();
-    for (i, plane) in planes.planes().iter().enumerate() {
-        let deg = pol::ANGLES_DEG[i] as u32;
-        let name = format!(
-            "{}_{deg:03}.png",
-            a.output
-                .file_name()
-                .and_then(|n| n.to_str())
-                .unwrap_or("angle")
-        );
-        let path = a.output.with_file_name(name);
-        check_output_not_input(&path, &a.input.inputs)?;
-        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir)?;
-        }
+    for (plane, path) in planes.planes().iter().zip(paths) {
         hdrkit_io::write_codes(&path, &to_codes(plane, bits)?)?;
         written.push(path);
     }
@@ -442,9 +466,17 @@ fn write_dop_aop(
 }
 
 fn stokes(ctx: &Ctx, a: StokesArgs) -> Result<()> {
-    for p in [&a.dop, &a.aop].into_iter().flatten() {
-        check_map_output(p, &a.input.inputs)?;
-    }
+    let stokes_paths: Vec<PathBuf> = a
+        .stokes
+        .iter()
+        .flat_map(|p| ["s0", "s1", "s2"].map(|s| prefixed(p, &format!("{s}.exr"), "stokes")))
+        .collect();
+    stokes_paths
+        .iter()
+        .chain(a.dop.iter())
+        .chain(a.aop.iter())
+        .fold(Outputs::new(), |o, p| o.with(p, map_format(p)))
+        .check(&a.input.inputs)?;
     if !(a.max_dop > 0.0 && a.max_dop <= 1.0) {
         anyhow::bail!("--max-dop must be in (0, 1], got {}", a.max_dop);
     }
@@ -475,17 +507,9 @@ fn stokes(ctx: &Ctx, a: StokesArgs) -> Result<()> {
             ..Default::default()
         },
     )?;
-    if let Some(prefix) = &a.stokes {
-        for (name, m) in [("s0", &maps.s0), ("s1", &maps.s1), ("s2", &maps.s2)] {
-            let file = format!(
-                "{}_{name}.exr",
-                prefix
-                    .file_name()
-                    .and_then(|n| n.to_str())
-                    .unwrap_or("stokes")
-            );
-            let path = prefix.with_file_name(file);
-            hdrkit_io::write_radiance(&path, m)?;
+    if !stokes_paths.is_empty() {
+        for (path, m) in stokes_paths.iter().zip([&maps.s0, &maps.s1, &maps.s2]) {
+            hdrkit_io::write_radiance(path, m)?;
             say(format!("wrote {}", path.display()));
         }
     }
@@ -543,14 +567,14 @@ enum Shot {
 }
 
 fn hdr(ctx: &Ctx, a: HdrArgs) -> Result<()> {
-    hdrkit_io::check_radiance_output(&a.output)?;
-    check_output_not_input(&a.output, &a.input.inputs)?;
-    for p in [&a.dop, &a.aop].into_iter().flatten() {
-        check_map_output(p, &a.input.inputs)?;
-    }
-    if let Some(p) = &a.weight {
-        hdrkit_io::check_radiance_output(p)?;
-    }
+    [&a.dop, &a.aop]
+        .into_iter()
+        .flatten()
+        .fold(Outputs::new(), |o, p| o.with(p, map_format(p)))
+        .with(&a.output, Format::Radiance)
+        .with_opt(a.weight.as_ref(), Format::Radiance)
+        .with_opt(a.validity.as_ref(), Format::Png)
+        .check(&a.input.inputs)?;
     if !(a.t0 > 0.0 && a.t0.is_finite()) {
         anyhow::bail!(
             "--t0 must be a positive exposure time in seconds, got {}",
@@ -568,8 +592,15 @@ fn hdr(ctx: &Ctx, a: HdrArgs) -> Result<()> {
         Shot::Mosaic(m) => m.bits(),
         Shot::Planes(codes) => codes.bits(),
     };
+    // A colour sensor's raw mosaic holds one channel but its response may have three.
+    let channels = match &shot {
+        _ if a.input.fmt.colour.is_some() => 3,
+        Shot::Mosaic(m) => m.channels(),
+        Shot::Planes(codes) => codes.channels(),
+    };
     let response = match &a.response {
-        Some(p) => hdrkit_io::read_response(p)?,
+        // The reconstruction resamples the table to the codes' depth; channels must fit.
+        Some(p) => crate::common::read_response_checked(p, bits, channels, true, "")?,
         None => {
             say("no --response: assuming a linear camera");
             Response::linear(bits, 1)?
@@ -595,9 +626,8 @@ fn hdr(ctx: &Ctx, a: HdrArgs) -> Result<()> {
         ..Default::default()
     };
     let res = match &shot {
-        Shot::Mosaic(m) => {
-            pol::reconstruct_mosaic(m, &a.input.layout()?, a.t0, &response, &params)?
-        }
+        Shot::Mosaic(m) => pol::reconstruct_mosaic(m, &a.input.layout()?, a.t0, &response, &params)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", a.input.inputs[0].display()))?,
         Shot::Planes(codes) => pol::reconstruct(codes, a.t0, &response, &params)?,
     };
     // Colour sensors: the HDR is reconstructed on each angle plane's Bayer sites, then the
@@ -733,7 +763,7 @@ fn dr_table(ctx: &Ctx, a: DrTableArgs) -> Result<()> {
 
 /// Reads a sweep list: `SECONDS FILE` or `SECONDS F0 F45 F90 F135` per line.
 fn read_sweep(a: &TruthArgs) -> Result<Vec<pol::SweepFrame>> {
-    let text = std::fs::read_to_string(&a.sweep)
+    let text = hdrkit_io::inputs::read_to_string(&a.sweep)
         .map_err(|e| anyhow::anyhow!("{}: {e}", a.sweep.display()))?;
     let base = a.sweep.parent().unwrap_or(Path::new("."));
     let mut frames = Vec::new();
@@ -784,8 +814,18 @@ fn read_sweep(a: &TruthArgs) -> Result<Vec<pol::SweepFrame>> {
 }
 
 fn ground_truth(ctx: &Ctx, a: TruthArgs) -> Result<()> {
-    hdrkit_io::check_radiance_output(&a.output)?;
-    check_output_not_input(&a.output, std::slice::from_ref(&a.sweep))?;
+    let pair_paths: Vec<PathBuf> = a
+        .pairs
+        .iter()
+        .flat_map(|p| ["pair13", "pair24"].map(|s| prefixed(p, &format!("{s}.exr"), "truth")))
+        .collect();
+    pair_paths
+        .iter()
+        .fold(Outputs::new().with(&a.output, Format::Radiance), |o, p| {
+            o.with(p, Format::Radiance)
+        })
+        .check(std::slice::from_ref(&a.sweep))?;
+    // The frames the sweep names are inputs too: hdrkit-io refuses to write over any file read.
     let frames = read_sweep(&a)?;
     let bits = frames[0].angles.bits();
     let response = match &a.response {
@@ -804,15 +844,9 @@ fn ground_truth(ctx: &Ctx, a: TruthArgs) -> Result<()> {
     };
     hdrkit_io::write_radiance(&a.output, &colour(&truth.radiance)?)?;
     say(format!("wrote {}", a.output.display()));
-    if let Some(prefix) = &a.pairs {
-        let stem = prefix
-            .file_name()
-            .and_then(|n| n.to_str())
-            .unwrap_or("truth")
-            .to_string();
-        for (name, m) in [("pair13", &truth.pair_13), ("pair24", &truth.pair_24)] {
-            let path = prefix.with_file_name(format!("{stem}_{name}.exr"));
-            hdrkit_io::write_radiance(&path, &colour(m)?)?;
+    if !pair_paths.is_empty() {
+        for (path, m) in pair_paths.iter().zip([&truth.pair_13, &truth.pair_24]) {
+            hdrkit_io::write_radiance(path, &colour(m)?)?;
             say(format!("wrote {}", path.display()));
         }
     }

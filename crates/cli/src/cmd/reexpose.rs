@@ -1,6 +1,6 @@
 //! `hdrkit reexpose`: what a camera would record of a radiance map at another exposure time.
 
-use crate::common::{read_radiance, say, Ctx};
+use crate::common::{read_radiance, say, Ctx, Format, Outputs};
 use anyhow::Result;
 use clap::Args as ClapArgs;
 use hdrkit_evaluate::{compare_codes, reexpose, WellExposed};
@@ -37,13 +37,14 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
     let [time] = time[..] else {
         anyhow::bail!("--time takes one exposure time, got '{}'", a.time)
     };
+    let mut inputs = vec![a.map.clone(), a.response.clone()];
+    inputs.extend(a.compare.clone());
+    Outputs::new()
+        .with_opt(a.output.as_ref(), Format::Codes)
+        .check(&inputs)?;
     let map = read_radiance(&a.map, false)?;
     let response = hdrkit_io::read_response(&a.response)?;
     let codes = reexpose(&map, &response, time)?;
-    if let Some(out) = &a.output {
-        hdrkit_io::write_codes(out, &codes)?;
-        say(format!("wrote {}", out.display()));
-    }
     let score = match &a.compare {
         Some(p) => {
             let real = hdrkit_io::read_codes(p)?;
@@ -63,6 +64,11 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         }
         None => None,
     };
+    // Written last: a failed comparison leaves no output.
+    if let Some(out) = &a.output {
+        hdrkit_io::write_codes(out, &codes)?;
+        say(format!("wrote {}", out.display()));
+    }
     ctx.emit(json!({ "command": "reexpose", "map": a.map, "time": time, "output": a.output, "compare": score }));
     Ok(())
 }

@@ -1,7 +1,7 @@
 //! `hdrkit simulate`: the virtual camera — an exposure stack with known ground truth.
 
-use crate::common::{read_radiance, say, CameraArgs, Ctx};
-use anyhow::{Context, Result};
+use crate::common::{read_radiance, say, CameraArgs, Ctx, Format, Outputs};
+use anyhow::Result;
 use clap::Args as ClapArgs;
 use hdrkit_simulate::{auto_times, Bracketing, Scene};
 use serde_json::json;
@@ -46,6 +46,9 @@ pub struct Args {
 }
 
 pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
+    Outputs::new()
+        .with(&a.out, Format::Folder)
+        .check(&a.radiance.iter().cloned().collect::<Vec<_>>())?;
     let radiance = match &a.radiance {
         Some(p) => read_radiance(p, false)?,
         None => Scene::parse(&a.scene)?.render(a.width, a.height, a.channels)?,
@@ -55,8 +58,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         Some(t) => hdrkit_io::parse_times(t)?,
         None => auto_times(&radiance, a.frames, &camera, &Bracketing::default())?,
     };
-    std::fs::create_dir_all(&a.out)
-        .with_context(|| format!("{}: cannot create folder", a.out.display()))?;
+    hdrkit_io::create_output_dir(&a.out)?;
     let frames = camera.render_stack(&radiance, &times)?;
     let mut names = Vec::new();
     for (i, img) in frames.iter().enumerate() {

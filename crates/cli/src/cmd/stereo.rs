@@ -248,8 +248,7 @@ impl StereoIo {
 
     /// One HDR sink per view.
     fn sinks(&self, format: &FrameFormat, frames: usize) -> Result<[Box<dyn HdrSink>; 2]> {
-        std::fs::create_dir_all(&self.out)
-            .with_context(|| format!("{}: cannot create folder", self.out.display()))?;
+        hdrkit_io::create_output_dir(&self.out)?;
         let sink = |name: &str, id: u32| -> Result<Box<dyn HdrSink>> {
             let info = RawVideoInfo {
                 width: format.width as u32,
@@ -434,8 +433,7 @@ fn spatial(ctx: &Ctx, a: SpatialArgs) -> Result<()> {
     let mut side = SideBySide::new();
     let disparity_dir = a.io.out.join("disparity");
     if a.disparity {
-        std::fs::create_dir_all(&disparity_dir)
-            .with_context(|| format!("{}: cannot create folder", disparity_dir.display()))?;
+        hdrkit_io::create_output_dir(&disparity_dir)?;
     }
     let mut disparity_scale: Option<f32> = None;
     let bar = progress_bar(ctx, n as u64, "spatial");
@@ -670,7 +668,22 @@ fn pairs(ctx: &Ctx, a: PairsArgs) -> Result<()> {
     }
     let response = response_for(c.response.as_deref(), &rf)?;
     let reference = match &a.reference {
-        Some(p) => crate::common::read_radiance(p, false)?,
+        Some(p) => {
+            let img = crate::common::read_radiance(p, false)?;
+            if (img.width(), img.height(), img.channels()) != (rf.width, rf.height, rf.channels) {
+                bail!(
+                    "{}: the reference is {}x{}x{}, the views {}x{}x{}",
+                    p.display(),
+                    img.width(),
+                    img.height(),
+                    img.channels(),
+                    rf.width,
+                    rf.height,
+                    rf.channels
+                );
+            }
+            img
+        }
         None => merge_series(&r, &times, &response)?,
     };
     let display = LinearHdrDisplay::default();
@@ -700,8 +713,7 @@ fn pairs(ctx: &Ctx, a: PairsArgs) -> Result<()> {
     )?;
     bar.finish_and_clear();
 
-    std::fs::create_dir_all(&a.out)
-        .with_context(|| format!("{}: cannot create folder", a.out.display()))?;
+    hdrkit_io::create_output_dir(&a.out)?;
     let metric_name = match a.metric {
         PairMetric::Pu21Ssim => "PU21-SSIM",
         PairMetric::Pu21Psnr => "PU21-PSNR dB",

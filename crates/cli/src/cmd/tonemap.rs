@@ -182,20 +182,33 @@ fn display_encoding(a: &Args) -> Encoding {
     a.gamma.map(Encoding::Gamma).unwrap_or(Encoding::Srgb)
 }
 
+/// The parameters, refused before any work when a value is outside its documented range.
+fn checked<P: tm::Validate>(params: P) -> Result<P> {
+    params.validate().map_err(|e| {
+        // The library's field names, as the options that set them.
+        let option = match e.name {
+            "t_low, t_high" => "clip-low, --clip-high".to_string(),
+            n => n.replace('_', "-"),
+        };
+        anyhow::anyhow!("--{option} {} is outside its range: {}", e.value, e.range)
+    })?;
+    Ok(params)
+}
+
 fn apply(a: &Args, img: &Radiance) -> Result<Mapped> {
-    let enc = display_encoding(a);
+    let enc = checked(display_encoding(a))?;
     let saturation = a.saturation.unwrap_or(1.0);
     Ok(match a.operator {
         Operator::Reinhard => {
             let (m, r) = tm::reinhard_global(
                 img,
-                &tm::ReinhardParams {
+                &checked(tm::ReinhardParams {
                     key: a.key,
                     white: a.white,
                     auto_key: a.auto_key,
                     auto_white: a.auto_white,
                     ..Default::default()
-                },
+                })?,
             );
             Mapped {
                 img: m,
@@ -206,7 +219,7 @@ fn apply(a: &Args, img: &Radiance) -> Result<Mapped> {
         Operator::ReinhardLocal => {
             let (m, r) = tm::reinhard_local(
                 img,
-                &tm::ReinhardLocalParams {
+                &checked(tm::ReinhardLocalParams {
                     key: a.key,
                     auto_key: a.auto_key,
                     phi: a.phi,
@@ -214,7 +227,7 @@ fn apply(a: &Args, img: &Radiance) -> Result<Mapped> {
                     white: a.white,
                     auto_white: a.auto_white,
                     ..Default::default()
-                },
+                })?,
             );
             Mapped {
                 img: m,
@@ -228,7 +241,7 @@ fn apply(a: &Args, img: &Radiance) -> Result<Mapped> {
         Operator::Devlin => {
             let (m, r) = tm::reinhard_devlin(
                 img,
-                &tm::DevlinParams {
+                &checked(tm::DevlinParams {
                     intensity: a.intensity,
                     light_adapt: a.light_adapt,
                     color_adapt: a.color_adapt,
@@ -239,7 +252,7 @@ fn apply(a: &Args, img: &Radiance) -> Result<Mapped> {
                         tm::DevlinMode::Paper
                     },
                     ..Default::default()
-                },
+                })?,
             );
             Mapped {
                 img: m,
@@ -251,7 +264,7 @@ fn apply(a: &Args, img: &Radiance) -> Result<Mapped> {
         Operator::Drago => {
             let (m, r) = tm::drago(
                 img,
-                &tm::DragoParams {
+                &checked(tm::DragoParams {
                     bias: a.bias,
                     saturation,
                     mode: if a.opencv {
@@ -260,7 +273,7 @@ fn apply(a: &Args, img: &Radiance) -> Result<Mapped> {
                         tm::DragoMode::Paper
                     },
                     ..Default::default()
-                },
+                })?,
             );
             // The paper shows its output through its own Rec. 709-like curve; --gamma overrides.
             let (img, encoding) = match a.gamma {
@@ -291,11 +304,11 @@ fn apply(a: &Args, img: &Radiance) -> Result<Mapped> {
             let defaults = tm::Mantiuk06Params::default();
             let (m, r) = tm::mantiuk06(
                 img,
-                &tm::Mantiuk06Params {
+                &checked(tm::Mantiuk06Params {
                     processing,
                     saturation: a.saturation.unwrap_or(defaults.saturation),
                     ..defaults
-                },
+                })?,
             );
             Mapped {
                 img: m,
@@ -307,13 +320,13 @@ fn apply(a: &Args, img: &Radiance) -> Result<Mapped> {
         Operator::Retina => {
             let (m, r) = tm::retina(
                 img,
-                &tm::RetinaParams {
+                &checked(tm::RetinaParams {
                     gamma: a.gamma.unwrap_or(0.7),
                     t_low: a.clip_low,
                     t_high: a.clip_high,
                     saturation,
                     ..Default::default()
-                },
+                })?,
             );
             Mapped {
                 img: m,
@@ -326,15 +339,15 @@ fn apply(a: &Args, img: &Radiance) -> Result<Mapped> {
         Operator::Clahe => {
             let (m, r) = tm::clahe_tonemap(
                 img,
-                &tm::ClaheParams {
+                &checked(tm::ClaheParams {
                     clip_limit: a.clip_limit,
                     tiles: a.tiles,
-                },
-                &tm::ClaheTonemapParams {
+                })?,
+                &checked(tm::ClaheTonemapParams {
                     display: enc,
                     saturation,
                     ..Default::default()
-                },
+                })?,
             )?;
             Mapped {
                 img: m,
@@ -346,7 +359,7 @@ fn apply(a: &Args, img: &Radiance) -> Result<Mapped> {
         Operator::Exposure => {
             let (m, r) = tm::exposure(
                 img,
-                &tm::ExposureParams {
+                &checked(tm::ExposureParams {
                     ev: a.ev,
                     metering: if a.auto_exposure {
                         tm::Metering::LogAverage
@@ -354,7 +367,7 @@ fn apply(a: &Args, img: &Radiance) -> Result<Mapped> {
                         tm::Metering::None
                     },
                     ..Default::default()
-                },
+                })?,
             );
             Mapped {
                 img: m,
@@ -364,6 +377,8 @@ fn apply(a: &Args, img: &Radiance) -> Result<Mapped> {
         }
         Operator::Gamma => {
             let g = a.gamma.unwrap_or(2.2);
+            tm::validate_gamma(g)
+                .map_err(|e| anyhow::anyhow!("--gamma {}: {}", e.value, e.range))?;
             Mapped {
                 img: tm::gamma_minmax(img, g),
                 encoding: Encoding::Linear,

@@ -122,7 +122,11 @@ impl HdrSource {
             )?;
             return Ok(HdrSource::Files(files, 0));
         }
-        let reader = RawVideoReader::open(path)?;
+        // Header errors do not carry the path; file errors already do.
+        let reader = RawVideoReader::open(path).map_err(|e| match e {
+            hdrkit_video::VideoError::Io { .. } => anyhow::Error::from(e),
+            e => anyhow::anyhow!("{}: {e}", path.display()),
+        })?;
         Ok(HdrSource::Raw(Box::new(reader), path.to_path_buf()))
     }
 
@@ -185,8 +189,13 @@ fn info(ctx: &Ctx, a: InfoArgs) -> Result<()> {
         frames += 1;
     }
     let (w, h, ch) = shape.unwrap_or((0, 0, 0));
+    let range = if lo <= hi {
+        format!("positive radiance {lo:.4e}..{hi:.4e}")
+    } else {
+        "no positive finite radiance".to_string()
+    };
     say(format!(
-        "{}: {frames} frames of {w}x{h}x{ch}, camera {}, positive radiance {lo:.4e}..{hi:.4e}",
+        "{}: {frames} frames of {w}x{h}x{ch}, camera {}, {range}",
         a.input.display(),
         src.camera_id().map_or("-".into(), |c| c.to_string()),
     ));
