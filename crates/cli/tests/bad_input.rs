@@ -97,91 +97,47 @@ fn radiance_file(dir: &Path, sim: &Path) -> PathBuf {
     p
 }
 
+/// Runs each `(arguments, needles)` case through [`refused`].
+fn refused_all(dir: &Path, cases: &[(Vec<&str>, &[&str])]) {
+    for (args, needles) in cases {
+        refused(dir, args, needles);
+    }
+}
+
 #[test]
 fn side_outputs_never_replace_an_input_or_each_other() {
     let (d, sim) = stack_dir();
-    let list = sim.join("exposures.txt");
-    let f0 = frame(&sim, 0);
     let dir = d.path();
-    refused(
-        dir,
-        &[
-            "merge",
-            "--exposures",
-            s(&list),
-            "-o",
-            "a.exr",
-            "--mask",
-            &f0,
-        ],
-        &["frame_00.png", "input"],
-    );
-    refused(
-        dir,
-        &[
-            "merge",
-            "--exposures",
-            s(&list),
-            "-o",
-            "a.exr",
-            "--uncertainty",
-            "a.exr",
-        ],
-        &["a.exr", "same file"],
-    );
-    refused(
-        dir,
-        &[
-            "calibrate",
-            "--exposures",
-            s(&list),
-            "-o",
-            "r.csv",
-            "--plot",
-            &f0,
-        ],
-        &["frame_00.png", "input"],
-    );
-    refused(
-        dir,
-        &[
-            "picture",
-            "contact-sheet",
-            "--exposures",
-            s(&list),
-            "-o",
-            &f0,
-        ],
-        &["frame_00.png", "input"],
-    );
+    let list = sim.join("exposures.txt");
+    let (l, f0) = (s(&list), frame(&sim, 0));
     // The same file through another spelling and through a link.
     let other = format!("{}/./../sim/frame_01.png", s(&sim));
-    refused(
-        dir,
-        &[
-            "merge",
-            "--exposures",
-            s(&list),
-            "-o",
-            "a.exr",
-            "--mask",
-            &other,
-        ],
-        &["input"],
-    );
     std::os::unix::fs::symlink(sim.join("frame_02.png"), dir.join("link.png")).unwrap();
-    refused(
+    let merge = |extra: &[&'static str]| {
+        let mut v = vec!["merge", "--exposures", l, "-o", "a.exr"];
+        v.extend_from_slice(extra);
+        v
+    };
+    let mut mask_f0 = merge(&["--mask"]);
+    mask_f0.push(&f0);
+    let mut mask_other = merge(&["--mask"]);
+    mask_other.push(&other);
+    refused_all(
         dir,
         &[
-            "merge",
-            "--exposures",
-            s(&list),
-            "-o",
-            "a.exr",
-            "--mask",
-            "link.png",
+            (mask_f0, &["frame_00.png", "input"]),
+            (merge(&["--uncertainty", "a.exr"]), &["a.exr", "same file"]),
+            (mask_other, &["input"]),
+            (merge(&["--mask", "link.png"]), &["link.png"]),
+            (
+                vec!["calibrate", "--exposures", l, "-o", "r.csv", "--plot", &f0],
+                &["frame_00.png", "input"],
+            ),
+            (
+                vec!["picture", "contact-sheet", "--exposures", l, "-o", &f0],
+                &["frame_00.png", "input"],
+            ),
         ],
-        &["link.png"],
     );
 }
 
@@ -234,44 +190,39 @@ fn no_work_is_left_half_done() {
     let (d, sim) = stack_dir();
     let dir = d.path();
     let list = sim.join("exposures.txt");
-    refused(
+    let l = s(&list);
+    refused_all(
         dir,
         &[
-            "merge",
-            "--exposures",
-            s(&list),
-            "-o",
-            "a.exr",
-            "--mask",
-            "nodir/m.png",
+            (
+                vec![
+                    "merge",
+                    "--exposures",
+                    l,
+                    "-o",
+                    "a.exr",
+                    "--mask",
+                    "nodir/m.png",
+                ],
+                &["nodir"],
+            ),
+            (
+                vec!["merge", "--exposures", l, "-o", "a.exr", "--mask", "m.exr"],
+                &["m.exr", "PNG"],
+            ),
+            (
+                vec![
+                    "calibrate",
+                    "--exposures",
+                    l,
+                    "-o",
+                    "r.csv",
+                    "--plot",
+                    "p.csv",
+                ],
+                &["p.csv", "PNG"],
+            ),
         ],
-        &["nodir"],
-    );
-    refused(
-        dir,
-        &[
-            "merge",
-            "--exposures",
-            s(&list),
-            "-o",
-            "a.exr",
-            "--mask",
-            "m.exr",
-        ],
-        &["m.exr", "PNG"],
-    );
-    refused(
-        dir,
-        &[
-            "calibrate",
-            "--exposures",
-            s(&list),
-            "-o",
-            "r.csv",
-            "--plot",
-            "p.csv",
-        ],
-        &["p.csv", "PNG"],
     );
     // A comparison image of the wrong size: the prediction is not written either.
     let map = radiance_file(dir, &sim);
