@@ -41,8 +41,9 @@ struct Cli {
     /// 1073741824, or HDRKIT_MAX_PIXELS). Larger ones are refused before memory is taken.
     #[arg(long, global = true, value_name = "PIXELS", value_parser = clap::value_parser!(u64).range(1..))]
     max_pixels: Option<u64>,
-    /// Most memory, in MiB, that one image's samples may need (default 1536, or HDRKIT_MAX_BYTES
-    /// in bytes): 128-megapixel RGB radiance, 512-megapixel 8-bit frames.
+    /// Most memory, in MiB, that one image's samples may need as f32 values (default 384, or
+    /// HDRKIT_MAX_BYTES in bytes): 33-megapixel RGB, 100-megapixel mono. Raise it for larger
+    /// frames (45-megapixel RGB: 600); commands need a few times this in all.
     #[arg(long, global = true, value_name = "MIB", value_parser = clap::value_parser!(u64).range(1..=(1u64 << 40)))]
     max_memory: Option<u64>,
     #[command(subcommand)]

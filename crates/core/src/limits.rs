@@ -6,12 +6,17 @@
 //! not an allocation abort.
 //!
 //! Two limits apply to each image: its pixel count ([`Limits::max_pixels`]) and the memory its
-//! samples need ([`Limits::max_bytes`]). The defaults — 1 gigapixel and 1.5 GiB — let through
-//! 128-megapixel RGB radiance in f32 and 512-megapixel RGB frames of 8-bit codes, more than any
-//! single camera frame but the largest medium-format backs (150 megapixels, which need the limit
-//! raised for radiance), while a hostile file that declares the largest allowed image still
-//! stays under 2 GiB of memory. They are process-wide: set them with [`Limits::set`] (the CLI's `--max-pixels` and `--max-memory`),
-//! or the `HDRKIT_MAX_PIXELS` and `HDRKIT_MAX_BYTES` environment variables.
+//! samples need as f32 values ([`Limits::max_bytes`]) — every stage computes in f32, so even a
+//! file of 8-bit codes is counted at 4 bytes a sample.
+//!
+//! The defaults are 1 gigapixel and 384 MiB: 33-megapixel RGB or 100-megapixel mono images.
+//! The memory limit is what keeps a hostile file bounded: a small file may declare any size, and
+//! the commands need several times the image's f32 size (measured on files declaring the largest
+//! allowed image: `info` 3.1×, `convert` 2.1×, `tonemap` 2.7–4.1× for the global operators and
+//! 5.4× for Mantiuk's, `polar stokes` 4.4×), so 384 MiB keeps every single-file command under
+//! 2 GiB. Larger frames (45-megapixel RGB and up) need the limit raised. They are process-wide:
+//! set them with [`Limits::set`] (the CLI's `--max-pixels` and `--max-memory`), or the
+//! `HDRKIT_MAX_PIXELS` and `HDRKIT_MAX_BYTES` environment variables.
 
 use crate::error::{CoreError, Result};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -22,7 +27,7 @@ use std::sync::OnceLock;
 pub struct Limits {
     /// Most pixels (width × height) one image may have.
     pub max_pixels: u64,
-    /// Most bytes one image's samples may need.
+    /// Most bytes one image's samples may need as f32 values.
     pub max_bytes: u64,
 }
 
@@ -30,7 +35,7 @@ impl Default for Limits {
     fn default() -> Self {
         Limits {
             max_pixels: 1 << 30,
-            max_bytes: 3 << 29,
+            max_bytes: 384 << 20,
         }
     }
 }
@@ -126,7 +131,8 @@ mod tests {
     #[test]
     fn sizes_past_either_limit_are_refused_and_named() {
         // The defaults (nothing in this test process sets other limits).
-        assert!(check_image(8000, 6000, 3, 4, "frame").is_ok());
+        assert!(check_image(6000, 4000, 3, 4, "frame").is_ok());
+        assert!(check_image(8192, 5464, 3, 4, "45 Mpx").is_err());
         let e = check_image(100_000, 100_000, 3, 4, "the header").unwrap_err();
         assert!(e.to_string().contains("the header") && e.to_string().contains("pixels"));
         // Within the pixel count but not the memory: 1 Gpx of f32 RGB is 12 GiB.

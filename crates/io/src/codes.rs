@@ -4,7 +4,7 @@ use std::io::Cursor;
 use std::path::Path;
 
 use hdrkit_core::{CodeData, CodeImage};
-use image::{DynamicImage, ImageEncoder, ImageError};
+use image::{DynamicImage, ImageDecoder, ImageEncoder, ImageError};
 
 use crate::atomic::write_atomic_with;
 use crate::error::{no_panic, IoError, Result};
@@ -37,7 +37,17 @@ pub fn read_codes(path: &Path) -> Result<CodeImage> {
         check_jpeg_complete(path, &bytes)?;
     }
     let img = no_panic(path, "image", || {
-        reader.decode().map_err(|e| image_error(path, e))
+        let decoder = reader.into_decoder().map_err(|e| image_error(path, e))?;
+        // Codes become f32 values in every stage: the declared size is checked as such.
+        let (w, h) = decoder.dimensions();
+        let channels = if decoder.color_type().has_color() {
+            3
+        } else {
+            1
+        };
+        hdrkit_core::limits::check_image(w as usize, h as usize, channels, 4, "the image")
+            .map_err(|e| IoError::decode(path, e.to_string()))?;
+        DynamicImage::from_decoder(decoder).map_err(|e| image_error(path, e))
     })?;
     dynamic_to_codes(path, img)
 }

@@ -527,7 +527,7 @@ mod tests {
     /// Deterministic mutation fuzzing: decoding damaged files returns, never panics.
     #[test]
     fn declared_sizes_take_no_memory_until_the_data_is_there() {
-        // Every orientation: a tiny file claiming 10⁵ × 10⁵ pixels, or 10⁴ × 10⁴ (within the
+        // Every orientation: a tiny file claiming 10⁵ × 10⁵ pixels, or 4112 × 4112 (within the
         // limits), is an error after reading the few bytes it has, not an allocation abort.
         for res in [
             "+Y 100000 +X 100000",
@@ -541,8 +541,8 @@ mod tests {
                 .to_string();
             assert!(e.contains("limit"), "{res}: {e}");
         }
-        for res in ["+Y 10000 -X 10000", "-X 10000 +Y 10000"] {
-            let f = format!("#?RADIANCE\n\n{res}\n\x02\x02\x27\x10");
+        for res in ["+Y 4112 -X 4112", "-X 4112 +Y 4112"] {
+            let f = format!("#?RADIANCE\n\n{res}\n\x02\x02\x10\x10");
             let e = decode(f.as_bytes())
                 .unwrap_err()
                 .at(Path::new("t.hdr"))

@@ -20,9 +20,10 @@ pub fn read_tiff_float(path: &Path) -> Result<Radiance> {
     let file = crate::inputs::open(path).map_err(|e| IoError::io(path, e))?;
     no_panic(path, "TIFF", || {
         let err = |e| tiff_error(path, e);
+        let max = hdrkit_core::limits::Limits::current().max_bytes;
         let mut limits = Limits::default();
-        limits.decoding_buffer_size = 1 << 31;
-        limits.intermediate_buffer_size = 1 << 30;
+        limits.decoding_buffer_size = usize::try_from(max).unwrap_or(usize::MAX);
+        limits.intermediate_buffer_size = usize::try_from(max).unwrap_or(usize::MAX);
         let mut dec = Decoder::new(BufReader::new(file))
             .map_err(err)?
             .with_limits(limits);
@@ -40,6 +41,8 @@ pub fn read_tiff_float(path: &Path) -> Result<Radiance> {
                 ))
             }
         };
+        hdrkit_core::limits::check_image(w, h, stored, 4, "the image")
+            .map_err(|e| IoError::decode(path, e.to_string()))?;
         let values: Vec<f32> = match dec.read_image().map_err(err)? {
             DecodingResult::F32(v) => v,
             DecodingResult::F64(v) => v.into_iter().map(|x| x as f32).collect(),

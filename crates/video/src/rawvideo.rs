@@ -504,6 +504,14 @@ impl<R: Read> RawVideoReader<R> {
                 h.frame_number
             )));
         }
+        hdrkit_core::limits::check_image(
+            info.width as usize,
+            info.height as usize,
+            info.channels as usize,
+            4,
+            "the frame header",
+        )
+        .map_err(|e| VideoError::BadHeader(e.to_string()))?;
         let n = info.samples_per_frame()?;
         let want = n * 4;
         // Grows with the data actually present, so a lying header cannot force a huge allocation.

@@ -160,10 +160,15 @@ fn bad_headers_and_trailing_bytes() {
             "field at {off}"
         );
     }
-    // A lying header (a huge frame) is a truncation, not a huge allocation.
+    // A lying header is refused before any allocation: past the memory limit it is a bad
+    // header, within it a truncation once the data runs out.
     let mut b = good.clone();
     b[16..20].copy_from_slice(&60_000u32.to_le_bytes());
     b[20..24].copy_from_slice(&60_000u32.to_le_bytes());
+    assert!(matches!(read_all(b), Err(VideoError::BadHeader(m)) if m.contains("limit")));
+    let mut b = good.clone();
+    b[16..20].copy_from_slice(&4_000u32.to_le_bytes());
+    b[20..24].copy_from_slice(&4_000u32.to_le_bytes());
     assert!(matches!(read_all(b), Err(VideoError::Truncated(_))));
     let mut b = good.clone();
     b.push(0);
