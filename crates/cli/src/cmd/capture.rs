@@ -55,8 +55,8 @@ pub struct Args {
     /// the short (right) and long (left) time (spatial). Default 4:1 as in the seed's Fig. 2.8.
     #[arg(long, default_value = "6.71e-3,26.84e-3", value_name = "T1,T2,...")]
     pub times: String,
-    /// Frames per camera.
-    #[arg(long, default_value_t = 60)]
+    /// Frames per camera (1..=1000000: over nine hours at 30 frames/s).
+    #[arg(long, default_value_t = 60, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
     pub frames: u64,
     /// Keep the cameras in lockstep or let them run free.
     #[arg(long, value_enum, default_value = "lockstep")]

@@ -55,7 +55,8 @@ pub struct Args {
     pub mask: Option<PathBuf>,
     /// Benchmarking: run the merge this many times and report the median time in --json
     /// (`timing_ms.merge`), as a peer's in-process timing would (decoding excluded).
-    #[arg(long, default_value_t = 1, value_name = "N", hide_short_help = true)]
+    #[arg(long, default_value_t = 1, value_name = "N", hide_short_help = true,
+          value_parser = clap::builder::TypedValueParser::map(clap::value_parser!(u16).range(1..=1000), usize::from))]
     pub repeat: usize,
     /// Write OpenEXR as 16-bit half floats instead of 32-bit floats.
     #[arg(long)]

@@ -32,8 +32,9 @@ pub struct Args {
     /// Channels of a built-in scene (1 or 3).
     #[arg(long, default_value_t = 3)]
     pub channels: usize,
-    /// Number of exposures, chosen automatically to bracket the scene (equal steps in stops).
-    #[arg(long, default_value_t = 7)]
+    /// Number of exposures (1..=64), chosen automatically to bracket the scene (equal steps in
+    /// stops).
+    #[arg(long, default_value_t = 7, value_parser = clap::builder::TypedValueParser::map(clap::value_parser!(u16).range(1..=64), usize::from))]
     pub frames: usize,
     /// Explicit exposure times in seconds instead of --frames (fractions allowed).
     #[arg(long, value_name = "T1,T2,...")]

@@ -105,7 +105,8 @@ pub struct Args {
     #[arg(long, default_value_t = 8, value_parser = parse_depth)]
     pub depth: u8,
     /// Run the operator N times and report the median time (for benchmarks).
-    #[arg(long, default_value_t = 1, value_name = "N")]
+    #[arg(long, default_value_t = 1, value_name = "N",
+          value_parser = clap::builder::TypedValueParser::map(clap::value_parser!(u16).range(1..=1000), usize::from))]
     pub repeat: usize,
     /// Treat NaN/Inf input values as 0 instead of failing.
     #[arg(long)]
@@ -412,6 +413,14 @@ fn check_args(a: &Args) -> Result<()> {
             a.clip_low,
             a.clip_high
         );
+    }
+    if let Some(s) = a.saturation {
+        if !(s.is_finite() && (0.0..=tm::MAX_SATURATION).contains(&s)) {
+            anyhow::bail!(
+                "--saturation must be within 0..={}, got {s}",
+                tm::MAX_SATURATION
+            );
+        }
     }
     if !a.clip_limit.is_finite() || !a.ev.is_finite() || !a.intensity.is_finite() {
         anyhow::bail!("--clip-limit, --ev and --intensity must be finite");
