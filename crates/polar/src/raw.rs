@@ -92,17 +92,26 @@ pub fn decode_raw(
         return Err(format!("raw frame size {width}x{height} is empty"));
     }
     let bps = raw_bytes_per_sample(bits);
+    // Checked: the size comes from the command line, and a wrapped product could match the file
+    // (or, as `height × bps`, be a zero divisor below).
+    let Some(size) = width.checked_mul(height).and_then(|n| n.checked_mul(bps)) else {
+        return Err(format!(
+            "a {width}x{height} {bits}-bit raw frame is more than {} bytes, the file has {}",
+            usize::MAX,
+            bytes.len()
+        ));
+    };
     let n = width * height;
-    if bytes.len() != n * bps {
+    if bytes.len() != size {
         let mut msg = format!(
             "a {width}x{height} {bits}-bit raw frame is {} bytes ({bps} byte{} per sample), the file has {}",
-            n * bps,
+            size,
             if bps == 1 { "" } else { "s" },
             bytes.len()
         );
         // Point at the likely mistake.
         let other = if bps == 1 { 2 } else { 1 };
-        if bytes.len() == n * other {
+        if n.checked_mul(other) == Some(bytes.len()) {
             msg += &format!(
                 " — that is the size at {}",
                 if other == 2 { "9..16 bits" } else { "8 bits" }
@@ -245,6 +254,22 @@ pub fn read_mosaic(path: &Path, fmt: &MosaicFormat) -> hdrkit_io::Result<CodeIma
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn sizes_whose_byte_count_overflows_are_refused() {
+        // Found by the fuzz harness (crates/fuzz/regressions/polar_raw): height × 2 bytes
+        // wrapped to 0 and the size hint divided by it.
+        let e = decode_raw(&[0; 4], 1, 1 << (usize::BITS - 1), 12, false).unwrap_err();
+        assert!(
+            e.contains("more than") && e.contains("the file has 4"),
+            "{e}"
+        );
+        let e = decode_raw(&[0; 4], usize::MAX, 3, 8, false).unwrap_err();
+        assert!(e.contains("more than"), "{e}");
+        // A product that fits still gets the usual size message.
+        let e = decode_raw(&[0; 4], 1 << 20, 1 << 20, 8, false).unwrap_err();
+        assert!(e.contains("the file has 4"), "{e}");
+    }
 
     #[test]
     fn decodes_both_byte_orders() {
