@@ -54,9 +54,10 @@ impl Default for MantissaExponent {
 }
 
 impl MantissaExponent {
-    /// Total word width.
+    /// Total word width (saturating at 255, so that a layout parsed from wide fields such as
+    /// `e4m255` is refused as too wide instead of wrapping to a narrow one).
     pub fn bits(&self) -> u8 {
-        self.exponent_bits + self.mantissa_bits
+        self.exponent_bits.saturating_add(self.mantissa_bits)
     }
     /// Largest mantissa, `2^mantissa_bits − 1`.
     pub fn max_mantissa(&self) -> u32 {
@@ -382,6 +383,29 @@ fn parse_layout(s: &str) -> Option<MantissaExponent> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn layouts_wider_than_a_byte_count_are_refused() {
+        // Found by the fuzz harness (crates/fuzz/regressions/specs): 4 + 255 bits overflowed
+        // the width sum (a panic with overflow checks; a 3-bit word without them).
+        for spec in [
+            "mantissa-exponent:e4m255",
+            "mantissa-exponent:m253e3",
+            "mantissa-exponent:e5m252",
+        ] {
+            let e = Encoding::parse(spec).unwrap_err().to_string();
+            assert!(e.contains("at most 16 in all"), "{spec}: {e}");
+        }
+        assert_eq!(
+            MantissaExponent {
+                exponent_bits: 200,
+                mantissa_bits: 200,
+                exponent_high: true
+            }
+            .bits(),
+            255
+        );
+    }
 
     #[test]
     fn names_round_trip() {
