@@ -300,6 +300,16 @@ impl Calibration {
                     codes.bits()
                 )));
             }
+            // One table for every channel, or at least one per channel: fewer has no table for
+            // some channel (a 2-channel response on RGB codes indexed past its tables).
+            if r.channels() != 1 && r.channels() < codes.channels() {
+                return Err(PhotometricError::Parameter(format!(
+                    "the calibration's response has {} channels, the codes have {} (one table \
+                     for all channels or one per channel is needed)",
+                    r.channels(),
+                    codes.channels()
+                )));
+            }
         }
         let fit = self.fitted();
         let [lo, hi] = self.luminance_range;
@@ -421,5 +431,50 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("cal.json"));
+    }
+
+    #[test]
+    fn a_response_without_a_table_per_channel_is_refused_not_indexed_past() {
+        // Found by the fuzz harness (crates/fuzz/regressions/calibration): a valid 2-channel
+        // response applied to RGB codes indexed a third table that does not exist.
+        let enc = Encoding::parse("linear:4").unwrap();
+        let r = Response::linear(4, 2).unwrap();
+        let c = Calibration::from_response(&enc, Some(&r), 2.0, (1.0, 10.0), 3, 0.1);
+        c.validate().unwrap();
+        let rgb = CodeImage::new(
+            2,
+            1,
+            3,
+            4,
+            hdrkit_core::CodeData::U8(vec![0, 5, 9, 15, 1, 2]),
+        )
+        .unwrap();
+        let e = c.apply_codes(&rgb, 1.0).unwrap_err().to_string();
+        assert!(
+            e.contains("2 channels") && e.contains("codes have 3"),
+            "{e}"
+        );
+        // One table for all channels, or one per channel, still apply (grey codes use the
+        // first table, as before).
+        let grey = CodeImage::new(2, 1, 1, 4, hdrkit_core::CodeData::U8(vec![0, 15])).unwrap();
+        assert!(c.apply_codes(&grey, 1.0).is_ok());
+        let one = Calibration::from_response(
+            &enc,
+            Some(&Response::linear(4, 1).unwrap()),
+            2.0,
+            (1.0, 10.0),
+            3,
+            0.1,
+        );
+        assert!(one.apply_codes(&rgb, 1.0).is_ok() && one.apply_codes(&grey, 1.0).is_ok());
+        let three = Calibration::from_response(
+            &enc,
+            Some(&Response::linear(4, 3).unwrap()),
+            2.0,
+            (1.0, 10.0),
+            3,
+            0.1,
+        );
+        assert!(three.apply_codes(&rgb, 1.0).is_ok() && three.apply_codes(&grey, 1.0).is_ok());
     }
 }
