@@ -16,6 +16,8 @@
 //! assert_eq!(report.crash_count, 0);
 //! ```
 
+#![warn(missing_docs)]
+
 pub mod mutate;
 pub mod targets;
 
