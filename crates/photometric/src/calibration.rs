@@ -475,12 +475,15 @@ mod tests {
 
     #[test]
     fn a_response_without_a_table_per_channel_is_refused_not_indexed_past() {
-        // Found by the fuzz harness (crates/fuzz/regressions/calibration): a valid 2-channel
-        // response applied to RGB codes indexed a third table that does not exist.
+        // Found by the fuzz harness (crates/fuzz/regressions/calibration): a 2-channel
+        // response applied to RGB codes indexed a third table that does not exist. Files with
+        // 2 channels are now refused by `validate`; a calibration built in code still must not
+        // index past its tables.
         let enc = Encoding::parse("linear:4").unwrap();
         let r = Response::linear(4, 2).unwrap();
         let c = Calibration::from_response(&enc, Some(&r), 2.0, (1.0, 10.0), 3, 0.1);
-        c.validate().unwrap();
+        let e = c.validate().unwrap_err().to_string();
+        assert!(e.contains("channels 2"), "{e}");
         let rgb = CodeImage::new(
             2,
             1,
