@@ -10,17 +10,36 @@ use std::path::{Path, PathBuf};
 pub struct Ctx {
     /// `--json`: machine-readable summary on stdout.
     pub json: bool,
+    /// Summaries held back until the command's outputs are committed.
+    summaries: std::cell::RefCell<Vec<serde_json::Value>>,
 }
 
 impl Ctx {
-    /// Prints the JSON summary when `--json` was given.
+    /// The context of one command.
+    pub fn new(json: bool) -> Self {
+        Ctx {
+            json,
+            summaries: Default::default(),
+        }
+    }
+
+    /// Records the JSON summary (printed by [`Ctx::print_summaries`] when `--json` was given).
     pub fn emit(&self, value: serde_json::Value) {
         if self.json {
-            use std::io::Write;
-            // A reader that closed the pipe early (`--json | head`) chose to stop reading: not an
-            // error, and no reason to panic as `println!` would.
+            self.summaries.borrow_mut().push(value);
+        }
+    }
+
+    /// Prints the summaries: only once the outputs they name are in place, so a summary never
+    /// reports files that a failed commit removed.
+    pub fn print_summaries(&self) {
+        use std::io::Write;
+        let mut out = std::io::stdout().lock();
+        for value in self.summaries.borrow_mut().drain(..) {
+            // A reader that closed the pipe early (`--json | head`) chose to stop reading: not
+            // an error, and no reason to panic as `println!` would.
             let _ = writeln!(
-                std::io::stdout().lock(),
+                out,
                 "{}",
                 serde_json::to_string_pretty(&value).unwrap_or_default()
             );

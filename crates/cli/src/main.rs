@@ -111,7 +111,7 @@ fn main() -> std::process::ExitCode {
         eprintln!("hdrkit: warning: cannot install the interrupt handler: {e}");
     }
     let outputs = hdrkit_io::OutputTransaction::begin();
-    let ctx = common::Ctx { json: cli.json };
+    let ctx = common::Ctx::new(cli.json);
     let result = match cli.command {
         Command::Calibrate(a) => cmd::calibrate::run(&ctx, a),
         Command::Merge(a) => cmd::merge::run(&ctx, a),
@@ -132,7 +132,10 @@ fn main() -> std::process::ExitCode {
         Command::Bench(a) => cmd::bench::run(&ctx, a),
     };
     match result.and_then(|()| Ok(outputs.commit()?)) {
-        Ok(()) => std::process::ExitCode::SUCCESS,
+        Ok(()) => {
+            ctx.print_summaries();
+            std::process::ExitCode::SUCCESS
+        }
         Err(e) => {
             // The cause chain, without repeating a cause that a message already quotes.
             let mut msg = e.to_string();
