@@ -425,6 +425,39 @@ fn options_outside_their_documented_range_are_refused() {
         ],
         &["limit"],
     );
+    // Options of another method are refused, not silently ignored.
+    let list = sim.join("exposures.txt");
+    let l = s(&list);
+    refused_all(
+        dir,
+        &[
+            (
+                vec![
+                    "merge",
+                    "--exposures",
+                    l,
+                    "--weight",
+                    "triangle",
+                    "-o",
+                    "a.exr",
+                ],
+                &["--weight", "noise-optimal"],
+            ),
+            (
+                vec![
+                    "merge",
+                    "--exposures",
+                    l,
+                    "--method",
+                    "robertson",
+                    "--shared-weight",
+                    "-o",
+                    "a.exr",
+                ],
+                &["--shared-weight", "robertson"],
+            ),
+        ],
+    );
 }
 
 #[test]

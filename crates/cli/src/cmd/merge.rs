@@ -223,6 +223,21 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
     if a.uncertainty.is_some() && a.method != Method::NoiseOptimal {
         anyhow::bail!("--uncertainty needs --method noise-optimal");
     }
+    // Options of another method are refused, not ignored.
+    if a.method == Method::NoiseOptimal && a.calib.weight.is_some() {
+        anyhow::bail!(
+            "--weight does not apply to --method noise-optimal (its weights come from the noise \
+             model fitted to the stack); use --method debevec or robertson to choose a code weight"
+        );
+    }
+    if a.shared_weight && a.method != Method::Debevec {
+        anyhow::bail!(
+            "--shared-weight applies to --method debevec only, not {}",
+            a.method
+                .to_possible_value()
+                .map_or("this method".into(), |v| v.get_name().to_string())
+        );
+    }
     let outputs = Outputs::new()
         .with(&a.output, Format::Radiance)
         .with_opt(a.uncertainty.as_ref(), Format::Radiance)
