@@ -105,7 +105,9 @@ impl Radiance {
             3 => self
                 .data
                 .chunks_exact(3)
-                .map(|p| 0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2])
+                .map(|p| {
+                    crate::REC709[0] * p[0] + crate::REC709[1] * p[1] + crate::REC709[2] * p[2]
+                })
                 .collect(),
             1 => self.data.clone(),
             c => self

@@ -28,6 +28,12 @@ pub use response::Response;
 pub use stack::{ExposureStack, Frame};
 pub use weight::Weight;
 
+/// Rec. 709 (sRGB) luminance coefficients of linear R, G, B: the luminance every hdrkit stage
+/// uses unless a peer's own constants are being matched.
+pub const REC709: [f32; 3] = [0.2126, 0.7152, 0.0722];
+/// [`REC709`] in f64, for computations in double precision (the same decimal coefficients).
+pub const REC709_F64: [f64; 3] = [0.2126, 0.7152, 0.0722];
+
 /// Progress callback used by long-running library work: called with (done, total).
 ///
 /// Libraries never draw progress bars; the CLI turns these calls into one.

@@ -153,7 +153,7 @@ fn luminance_weights(c: Option<&exr::meta::attribute::Chromaticities>) -> [f32; 
     let m = crate::color::rgb_to_xyz(prim, white);
     let s = m[1][0] + m[1][1] + m[1][2];
     if !(s.is_finite() && s > 0.0 && m[1][1] > 0.0) {
-        return [0.2126, 0.7152, 0.0722];
+        return hdrkit_core::REC709;
     }
     m[1].map(|v| (v / s) as f32)
 }

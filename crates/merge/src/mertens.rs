@@ -65,7 +65,7 @@ impl Default for MertensParams {
 
 impl MertensParams {
     /// Rec.709 luminance weights (R, G, B).
-    pub const REC709_GREY: [f32; 3] = [0.2126, 0.7152, 0.0722];
+    pub const REC709_GREY: [f32; 3] = hdrkit_core::REC709;
     /// What OpenCV's `MergeMertens` effectively uses on images read by `imread`: its `RGB2GRAY`
     /// weights (0.299, 0.587, 0.114) applied to BGR data, i.e. (0.114, 0.587, 0.299) on R, G, B.
     pub const OPENCV_GREY: [f32; 3] = [0.114, 0.587, 0.299];

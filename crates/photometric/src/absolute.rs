@@ -106,7 +106,7 @@ pub fn check_box(index: usize, p: &PatchBox, width: usize, height: usize) -> Res
 pub fn box_mean(img: &Radiance, p: &PatchBox, valid: Option<&[bool]>) -> Option<f64> {
     let ch = img.channels();
     let coef: &[f64] = match ch {
-        3 => &[0.2126, 0.7152, 0.0722],
+        3 => &hdrkit_core::REC709_F64,
         _ => &[1.0],
     };
     let (mut sum, mut n) = (0.0, 0usize);

@@ -467,7 +467,7 @@ fn check_params(p: &StokesParams) -> Result<()> {
 }
 
 /// Rec. 709 luminance weights.
-const LUMA: [f32; 3] = [0.2126, 0.7152, 0.0722];
+use hdrkit_core::REC709 as LUMA;
 
 /// Stokes maps of four linear angle planes (radiance, or codes of a linear camera), per channel
 /// or, with `params.luminance`, on luminance (3-channel input). Parallel over rows.

@@ -202,7 +202,8 @@ const BLUE: [f64; 3] = [0.06, 0.1, 1.0];
 const MAGENTA: [f64; 3] = [1.0, 0.08, 0.8];
 
 fn luminance(c: [f64; 3]) -> f64 {
-    0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]
+    let [r, g, b] = hdrkit_core::REC709_F64;
+    r * c[0] + g * c[1] + b * c[2]
 }
 
 /// `c` scaled to luminance 1.

@@ -343,9 +343,8 @@ fn srgb_table() -> Vec<f32> {
 
 #[inline]
 fn rgb_luminance(decode: &[f32], px: &[u8]) -> f32 {
-    0.2126 * decode[px[0] as usize]
-        + 0.7152 * decode[px[1] as usize]
-        + 0.0722 * decode[px[2] as usize]
+    let [r, g, b] = hdrkit_core::REC709;
+    r * decode[px[0] as usize] + g * decode[px[1] as usize] + b * decode[px[2] as usize]
 }
 
 /// CLAHE on the lightness of an 8-bit picture (1 or 3 interleaved channels, sRGB-encoded).

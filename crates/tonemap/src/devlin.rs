@@ -252,7 +252,7 @@ pub(crate) mod tests {
     fn reference(img: &Radiance, p: &DevlinParams) -> Vec<f32> {
         let cleanv = |v: f32| if v.is_finite() { v.max(0.0) } else { 0.0 };
         let (src, wts, floor) = match p.mode {
-            DevlinMode::Paper => (img.data().to_vec(), [0.2126, 0.7152, 0.0722], p.delta),
+            DevlinMode::Paper => (img.data().to_vec(), REC709, p.delta),
             DevlinMode::OpenCv => {
                 let mut v = img.data().to_vec();
                 minmax(&mut v);

@@ -235,7 +235,7 @@ pub(crate) fn block_luminance(
 }
 
 /// Rec. 709 luminance weights (R, G, B).
-pub(crate) const REC709: [f32; 3] = [0.2126, 0.7152, 0.0722];
+pub(crate) use hdrkit_core::REC709;
 /// OpenCV's `COLOR_RGB2GRAY` applied to its BGR data: 0.114 R + 0.587 G + 0.299 B.
 pub(crate) const OPENCV_GREY: [f32; 3] = [0.114, 0.587, 0.299];
 

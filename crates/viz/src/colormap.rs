@@ -107,7 +107,8 @@ pub fn cie_lightness(c: Rgb) -> f64 {
             ((x + 0.055) / 1.055).powf(2.4)
         }
     };
-    let y = 0.2126 * lin(c[0]) + 0.7152 * lin(c[1]) + 0.0722 * lin(c[2]);
+    let [r, g, b] = hdrkit_core::REC709_F64;
+    let y = r * lin(c[0]) + g * lin(c[1]) + b * lin(c[2]);
     // CIE's cube root with its linear segment below (6/29)^3.
     let f = if y > 216.0 / 24389.0 {
         y.cbrt()

@@ -88,17 +88,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         }
         per_channel.push(json!({ "min": lo, "max": hi }));
     }
-    let lum: Vec<f32> = match channels {
-        3 => values
-            .chunks_exact(3)
-            .map(|p| 0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2])
-            .collect(),
-        1 => values.clone(),
-        n => values
-            .chunks_exact(n)
-            .map(|p| p.iter().sum::<f32>() / n as f32)
-            .collect(),
-    };
+    let lum = hdrkit_core::Radiance::from_vec(width, height, channels, values)?.luminance();
     let pct = [0.0, 1.0, 5.0, 50.0, 95.0, 99.0, 100.0];
     let lp = percentiles(&lum, &pct).unwrap_or_default();
     let robust = dynamic_range(&lum, 1.0, 99.0);
