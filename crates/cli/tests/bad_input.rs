@@ -456,6 +456,13 @@ fn options_outside_their_documented_range_are_refused() {
                 ],
                 &["--shared-weight", "robertson"],
             ),
+            (
+                vec![
+                    "stereo", "spatial", "--left", "l", "--right", "r", "--out", "o", "--naive",
+                    "--cell", "8",
+                ],
+                &["--naive", "--cell"],
+            ),
         ],
     );
 }

@@ -157,18 +157,19 @@ pub struct SpatialArgs {
     #[command(flatten)]
     pub io: StereoIo,
     /// The seed's traditional matcher: 6×6 blocks, SAD without re-exposure, no region classes,
-    /// no propagation (for comparison).
-    #[arg(long)]
+    /// no propagation (for comparison). It fixes the segmentation and the cost, so --grid,
+    /// --cell and --cost are refused with it.
+    #[arg(long, conflicts_with_all = ["grid", "cell", "cost"])]
     pub naive: bool,
     /// Matching cost.
     #[arg(long, value_enum, default_value = "sad")]
     pub cost: CostArg,
     /// Square blocks of this size instead of the over-segmentation.
-    #[arg(long, value_name = "PIXELS", conflicts_with = "cell")]
+    #[arg(long, value_name = "PIXELS", conflicts_with = "cell", value_parser = clap::builder::TypedValueParser::map(clap::value_parser!(u32).range(1..=4096), |v| v as usize))]
     pub grid: Option<usize>,
     /// Initial cell of the over-segmentation, pixels (the seed: 15). Smaller cells follow depth
     /// edges more closely; larger ones match flat regions more robustly.
-    #[arg(long, value_name = "PIXELS")]
+    #[arg(long, value_name = "PIXELS", value_parser = clap::builder::TypedValueParser::map(clap::value_parser!(u32).range(1..=4096), |v| v as usize))]
     pub cell: Option<usize>,
     /// Match the views as recorded, without re-exposing the short one.
     #[arg(long)]
