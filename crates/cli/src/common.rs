@@ -300,7 +300,7 @@ impl<'a> Outputs<'a> {
                 Format::Codes => &["png", "tif", "tiff"],
                 Format::Any => &[],
                 Format::Folder => {
-                    check_folder_output(path, inputs)?;
+                    check_folder_output(path)?;
                     continue;
                 }
             };
@@ -320,32 +320,15 @@ impl<'a> Outputs<'a> {
     }
 }
 
-/// An output folder must be a folder or absent, and not an input.
-fn check_folder_output(dir: &Path, inputs: &[PathBuf]) -> Result<()> {
-    match std::fs::symlink_metadata(dir) {
-        Ok(m) if m.is_dir() => Ok(()),
-        Ok(m) if m.file_type().is_symlink() && dir.is_dir() => Ok(()),
-        Ok(_) => anyhow::bail!(
+/// An output folder must be a folder (or a link to one) or absent. (An absent folder cannot be
+/// an input, and an existing one is only added to.)
+fn check_folder_output(dir: &Path) -> Result<()> {
+    if std::fs::symlink_metadata(dir).is_ok() && !dir.is_dir() {
+        anyhow::bail!(
             "{}: the output folder is a file, not a folder",
             dir.display()
-        ),
-        Err(_) => {
-            let canon = |p: &Path| std::fs::canonicalize(p).ok();
-            if inputs
-                .iter()
-                .any(|i| canon(i).is_some() && canon(i) == canon(dir))
-            {
-                anyhow::bail!("{}: output would overwrite an input", dir.display());
-            }
-            Ok(())
-        }
+        );
     }
-}
-
-/// Refuses to write `out` over one of the inputs (a command with one output; see [`Outputs`]).
-pub fn check_output_not_input(out: &Path, inputs: &[PathBuf]) -> Result<()> {
-    let inputs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
-    hdrkit_io::check_outputs(&[out], &inputs)?;
     Ok(())
 }
 

@@ -34,7 +34,7 @@ pub fn open(path: &Path) -> io::Result<File> {
     if !meta.is_file() {
         return Err(refuse("is not a regular file".into()));
     }
-    outputs::note_input(&meta);
+    outputs::note_input(&path);
     Ok(file)
 }
 

@@ -20,21 +20,29 @@ use std::sync::{Mutex, MutexGuard};
 
 use crate::error::{IoError, Result};
 
-/// The identity of an existing file: device and inode, so links and different spellings of one
-/// path compare equal.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+/// The identity of an existing file, so links and different spellings of one path compare
+/// equal: device and inode on Unix, the canonical path elsewhere.
+#[cfg(unix)]
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub(crate) struct FileId(u64, u64);
 
+/// The identity of an existing file (the canonical path where there are no inodes).
+#[cfg(not(unix))]
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub(crate) struct FileId(PathBuf);
+
 impl FileId {
+    /// The identity of the file at `path`, `None` when it does not exist.
     #[cfg(unix)]
-    pub(crate) fn of(meta: &fs::Metadata) -> FileId {
+    pub(crate) fn of(path: &Path) -> Option<FileId> {
         use std::os::unix::fs::MetadataExt;
-        FileId(meta.dev(), meta.ino())
+        fs::metadata(path).ok().map(|m| FileId(m.dev(), m.ino()))
     }
 
+    /// The identity of the file at `path`, `None` when it does not exist.
     #[cfg(not(unix))]
-    pub(crate) fn of(_meta: &fs::Metadata) -> FileId {
-        FileId(0, 0)
+    pub(crate) fn of(path: &Path) -> Option<FileId> {
+        fs::canonicalize(path).ok().map(FileId)
     }
 }
 
@@ -134,8 +142,9 @@ pub fn check_output(path: &Path) -> Result<PathBuf> {
                 ),
             ))
         }
-        Ok(meta) => {
-            if with_state(|s| s.inputs.contains(&FileId::of(&meta))) {
+        Ok(_) => {
+            let id = FileId::of(path);
+            if with_state(|s| id.is_some_and(|id| s.inputs.contains(&id))) {
                 return Err(IoError::output(path, "output would overwrite an input"));
             }
         }
@@ -153,18 +162,12 @@ pub fn check_output(path: &Path) -> Result<PathBuf> {
 /// Checks a command's outputs before any work: each passes [`check_output`], none is one of
 /// `inputs` (compared as files, through links), and no two name the same file.
 pub fn check_outputs(outputs: &[&Path], inputs: &[&Path]) -> Result<()> {
-    let ids: HashSet<FileId> = inputs
-        .iter()
-        .filter_map(|p| fs::metadata(p).ok())
-        .map(|m| FileId::of(&m))
-        .collect();
+    let ids: HashSet<FileId> = inputs.iter().filter_map(|p| FileId::of(p)).collect();
     let mut seen: Vec<(PathBuf, &Path)> = Vec::new();
     for &out in outputs {
         let resolved = check_output(out)?;
-        if let Ok(meta) = fs::metadata(out) {
-            if ids.contains(&FileId::of(&meta)) {
-                return Err(IoError::output(out, "output would overwrite an input"));
-            }
+        if FileId::of(out).is_some_and(|id| ids.contains(&id)) {
+            return Err(IoError::output(out, "output would overwrite an input"));
         }
         if let Some((_, first)) = seen.iter().find(|(r, _)| *r == resolved) {
             return Err(IoError::output(
@@ -182,10 +185,11 @@ pub fn check_outputs(outputs: &[&Path], inputs: &[&Path]) -> Result<()> {
 }
 
 /// Remembers a file read inside a transaction, so none of its outputs replaces it.
-pub(crate) fn note_input(meta: &fs::Metadata) {
+pub(crate) fn note_input(path: &Path) {
+    let Some(id) = FileId::of(path) else { return };
     with_state(|s| {
         if s.staged.is_some() {
-            s.inputs.insert(FileId::of(meta));
+            s.inputs.insert(id);
         }
     });
 }

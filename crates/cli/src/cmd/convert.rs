@@ -1,6 +1,6 @@
 //! `hdrkit convert`: a radiance map from one format to another.
 
-use crate::common::{check_output_not_input, read_radiance, say, Ctx};
+use crate::common::{read_radiance, say, Ctx, Format, Outputs};
 use anyhow::Result;
 use clap::Args as ClapArgs;
 use serde_json::json;
@@ -26,8 +26,9 @@ pub struct Args {
 }
 
 pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
-    hdrkit_io::check_radiance_output(&a.output)?;
-    check_output_not_input(&a.output, std::slice::from_ref(&a.input))?;
+    Outputs::new()
+        .with(&a.output, Format::Radiance)
+        .check(std::slice::from_ref(&a.input))?;
     let img = if a.allow_non_finite {
         hdrkit_io::read_radiance(&a.input)?
     } else {

@@ -1,6 +1,6 @@
 //! `hdrkit tonemap`: a radiance map to an 8- or 16-bit picture.
 
-use crate::common::{check_output_not_input, read_radiance, say, Ctx};
+use crate::common::{read_radiance, say, Ctx, Format, Outputs};
 use anyhow::Result;
 use clap::{Args as ClapArgs, ValueEnum};
 use hdrkit_core::{CodeData, CodeImage, Radiance};
@@ -429,15 +429,10 @@ fn check_args(a: &Args) -> Result<()> {
 }
 
 pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
-    check_output_not_input(&a.output, std::slice::from_ref(&a.input))?;
+    Outputs::new()
+        .with(&a.output, Format::Codes)
+        .check(std::slice::from_ref(&a.input))?;
     check_args(&a)?;
-    let ext = crate::common::extension(&a.output);
-    if !matches!(ext.as_str(), "png" | "tif" | "tiff") {
-        anyhow::bail!(
-            "{}: unsupported picture format {ext:?} (use .png, .tif or .tiff)",
-            a.output.display()
-        );
-    }
     let img = read_radiance(&a.input, a.allow_non_finite)?;
     let mut times = Vec::new();
     let mut mapped = None;
