@@ -20,6 +20,7 @@ mod lut;
 mod mertens;
 mod method;
 mod noise;
+mod noise_kernel;
 pub mod robertson;
 mod rows;
 

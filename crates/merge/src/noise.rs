@@ -17,7 +17,8 @@
 use crate::debevec::{check_masks, merge_debevec_masked, MergeParams, MergeReport};
 use crate::error::Result;
 use crate::fallback::Fallback;
-use crate::lut::{row, Code, RowRef};
+use crate::lut::{row, RowRef};
+use crate::noise_kernel::{accumulate, channel_taper, Entry, FrameRow, Gathered, Sums};
 use hdrkit_core::{ExposureStack, Image, Radiance, Response, Weight};
 use rayon::prelude::*;
 
@@ -88,10 +89,10 @@ struct NoiseTables {
     /// f⁻¹ per channel and code (what [`Fallback`] reads).
     lin: Vec<Vec<f32>>,
     /// `[f⁻¹, quantisation variance, taper]` per channel and code, side by side (one lookup
-    /// per value). The quantisation variance is negative for an unusable code; the taper is 1
-    /// inside the code range, falling smoothly to 0 towards the clipped top code and towards
-    /// the lowest code with a positive f⁻¹.
-    entry: Vec<Vec<[f32; 3]>>,
+    /// per value). The quantisation variance is negative and the taper 0 for an unusable code;
+    /// the taper is 1 inside the code range, falling smoothly to 0 towards the clipped top code
+    /// and towards the lowest code with a positive f⁻¹.
+    entry: Vec<Vec<Entry>>,
 }
 
 /// Width of the weight taper at each end of the code range, as a fraction of the range: about
@@ -147,7 +148,14 @@ impl NoiseTables {
         let entry = (0..lin.len())
             .map(|c| {
                 (0..levels)
-                    .map(|z| [lin[c][z], quant[c][z], taper[c][z]])
+                    .map(|z| {
+                        let usable = quant[c][z] >= 0.0;
+                        [
+                            lin[c][z],
+                            quant[c][z],
+                            if usable { taper[c][z] } else { 0.0 },
+                        ]
+                    })
                     .collect()
             })
             .collect();
@@ -277,35 +285,37 @@ pub fn leave_one_out(
     rows.into_par_iter().enumerate().for_each_init(
         || {
             (
-                vec![[0f32; 3]; row_len],
-                vec![[0f32; 3]; row_len],
-                vec![vec![[0f32; 3]; row_len]; held.len()],
+                Sums::new(row_len),
+                Sums::new(row_len),
+                vec![Sums::new(row_len); held.len()],
+                Gathered::new(row_len),
             )
         },
-        |(total, frame_acc, shares), (y, mut out_rows)| {
-            total.fill([0.0; 3]);
+        |(total, frame_sums, shares, scratch), (y, mut out_rows)| {
+            total.clear();
             let est = estimate.row(y);
             for (j, frame) in stack.frames().iter().enumerate() {
-                frame_acc.fill([0.0; 3]);
-                let args = (est, times[j], noise, None);
-                match row(&frame.image, y) {
-                    RowRef::U8(r) => accumulate(r, ch, &tables, args, frame_acc),
-                    RowRef::U16(r) => accumulate(r, ch, &tables, args, frame_acc),
-                }
-                for (t, a) in total.iter_mut().zip(frame_acc.iter()) {
-                    t[0] += a[0];
-                    t[1] += a[1];
-                }
+                frame_sums.clear();
+                add_frame(
+                    &frame.image,
+                    y,
+                    (est, times[j], noise, None),
+                    ch,
+                    &tables,
+                    scratch,
+                    frame_sums,
+                );
+                total.add(frame_sums);
                 if let Some(i) = held.iter().position(|&k| k == j) {
-                    shares[i].copy_from_slice(frame_acc);
+                    shares[i].copy_from(frame_sums);
                 }
             }
             for ((out_row, share), fallback) in
                 out_rows.iter_mut().zip(shares.iter()).zip(&fallbacks)
             {
-                let rest = |k: usize| total[k][1] - share[k][1];
+                let rest = |k: usize| total.den[k] - share.den[k];
                 for (k, o) in out_row.iter_mut().enumerate() {
-                    *o = (total[k][0] - share[k][0]) / rest(k).max(f32::MIN_POSITIVE);
+                    *o = (total.num[k] - share.num[k]) / rest(k).max(f32::MIN_POSITIVE);
                 }
                 fallback.apply(out_row, |k| rest(k) > 0.0, ch, y);
             }
@@ -344,25 +354,28 @@ fn weighted_pass(
         .zip(var.data_mut().par_chunks_mut(row_len))
         .enumerate()
         .map_init(
-            || vec![[0f32; 3]; row_len],
-            |acc, (y, (out_row, var_row))| {
-                acc.fill([0.0; 3]);
+            || (Sums::new(row_len), Gathered::new(row_len)),
+            |(sums, scratch), (y, (out_row, var_row))| {
+                sums.clear();
                 let est = estimate.row(y);
                 for (j, frame) in stack.frames().iter().enumerate() {
                     let mask = masks.map(|m| m[j].row(y));
-                    let args = (est, times[j], noise, mask);
-                    match row(&frame.image, y) {
-                        RowRef::U8(r) => accumulate(r, ch, t, args, acc),
-                        RowRef::U16(r) => accumulate(r, ch, t, args, acc),
-                    }
+                    add_frame(
+                        &frame.image,
+                        y,
+                        (est, times[j], noise, mask),
+                        ch,
+                        t,
+                        scratch,
+                        sums,
+                    );
                 }
-                for ((o, v), &[n, d, c]) in
-                    out_row.iter_mut().zip(var_row.iter_mut()).zip(acc.iter())
-                {
+                for (k, (o, v)) in out_row.iter_mut().zip(var_row.iter_mut()).enumerate() {
+                    let (n, d, c) = (sums.num[k], sums.den[k], sums.tden[k]);
                     *o = n / d.max(f32::MIN_POSITIVE);
                     *v = if d > 0.0 { c / (d * d) } else { f32::INFINITY };
                 }
-                fallback.apply(out_row, |k| acc[k][1] > 0.0, ch, y)
+                fallback.apply(out_row, |k| sums.den[k] > 0.0, ch, y)
             },
         )
         .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
@@ -374,66 +387,39 @@ fn weighted_pass(
     (out, var, report)
 }
 
-type PassArgs<'a> = (&'a [f32], f32, [f32; 3], Option<&'a [u8]>);
-
-/// Adds one frame's row: `acc += [w·X, w, τ·w]` with `w = τ(z)·t²/σ²(x̂·t, z)`, `X = f⁻¹(z)/t`
-/// and the taper τ; the estimate is `Σ w X / Σ w` and its variance `Σ τ w / (Σ w)²`
-/// (`Σ w² Var(X)` with `Var(X) = σ²/t²`).
-fn accumulate<T: Code>(
-    codes: &[T],
+/// One frame's row `y` (estimate, time, noise terms, mask) added to `sums`: `+= [w·X, w, τ·w]`
+/// with `w = τ(z)·t²/σ²(x̂·t, z)`, `X = f⁻¹(z)/t` and the taper τ; the estimate is `Σ w X / Σ w`
+/// and its variance `Σ τ w / (Σ w)²` (`Σ w² Var(X)` with `Var(X) = σ²/t²`).
+fn add_frame(
+    image: &hdrkit_core::CodeImage,
+    y: usize,
+    (estimate, time, noise, mask): (&[f32], f32, [f32; 3], Option<&[u8]>),
     ch: usize,
     t: &NoiseTables,
-    args: PassArgs<'_>,
-    acc: &mut [[f32; 3]],
+    scratch: &mut Gathered,
+    sums: &mut Sums,
 ) {
-    let (est, time, [shot, read2, eps2], mask) = args;
-    for (i, ((px, a), xs)) in codes
-        .chunks_exact(ch)
-        .zip(acc.chunks_exact_mut(ch))
-        .zip(est.chunks_exact(ch))
-        .enumerate()
-    {
-        if mask.is_some_and(|m| m[i] == 0) {
-            continue;
+    match row(image, y) {
+        RowRef::U8(codes) => {
+            let frame = FrameRow {
+                codes,
+                estimate,
+                time,
+                noise,
+                mask,
+            };
+            accumulate(&frame, ch, &t.entry, scratch, sums)
         }
-        let shared = pixel_taper(px, t);
-        for (((&z, a), &x), e) in px.iter().zip(a.iter_mut()).zip(xs).zip(&t.entry) {
-            let [v, q, own] = e[z.index()];
-            let tau = channel_taper(shared, own);
-            if q < 0.0 || tau <= 0.0 {
-                continue;
-            }
-            let p = (x * time).max(0.0);
-            // A tiny relative floor keeps noise-free (synthetic) data finite.
-            let var = (shot * p + read2 + eps2 * p * p + q).max(1e-12 * v * v + f32::MIN_POSITIVE);
-            let wgt = tau * time * time / var;
-            a[0] += wgt * (v / time);
-            a[1] += wgt;
-            a[2] += tau * wgt;
+        RowRef::U16(codes) => {
+            let frame = FrameRow {
+                codes,
+                estimate,
+                time,
+                noise,
+                mask,
+            };
+            accumulate(&frame, ch, &t.entry, scratch, sums)
         }
-    }
-}
-
-/// The taper a frame's pixel shares over its channels: the smallest of its channels' tapers. A
-/// frame fades out of the whole pixel as soon as one channel nears clipping, so the channels of
-/// a pixel change frames together and no colour fringe follows the clip contour (OpenCV's
-/// MergeDebevec shares its weights for the same reason).
-#[inline]
-fn pixel_taper<T: Code>(px: &[T], t: &NoiseTables) -> f32 {
-    px.iter()
-        .zip(&t.entry)
-        .map(|(z, e)| e[z.index()][2])
-        .fold(1.0, f32::min)
-}
-
-/// One channel's taper given the pixel's shared one: the shared taper, but never quite 0 where
-/// the channel itself is usable, so a channel that no other frame sees still has an estimate.
-#[inline]
-fn channel_taper(shared: f32, own: f32) -> f32 {
-    if own <= 0.0 {
-        0.0
-    } else {
-        shared.max(1e-3 * own)
     }
 }
 
