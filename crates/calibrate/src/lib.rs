@@ -2,7 +2,8 @@
 //! response f⁻¹: Debevec & Malik ([`debevec`]), Robertson et al. ([`robertson`]), Mitsunaga &
 //! Nayar ([`mitsunaga`]); one entry for all three ([`calibrate`], which also makes the curve
 //! physically valid, [`validity`]) and the choice a stack makes for itself by predicting its own
-//! frames ([`auto`]).
+//! frames ([`auto`]); and the options a user gives laid over the defaults, refusing what the
+//! chosen method does not use ([`CalibrateOptions`], [`calibrate_with`]).
 //!
 //! Pipeline position: I/O → **calibrate** → merge → tone map → evaluate. The output is a
 //! [`hdrkit_core::Response`] that the merge stage turns into lookup tables.
@@ -13,6 +14,7 @@ pub mod debevec;
 mod error;
 mod method;
 pub mod mitsunaga;
+mod options;
 pub mod robertson;
 pub mod sampling;
 pub mod validity;
@@ -22,5 +24,9 @@ pub use debevec::{calibrate_debevec, DebevecParams, DebevecReport};
 pub use error::{CalibrateError, Result};
 pub use method::{calibrate, Calibration, Method, MethodReport};
 pub use mitsunaga::{calibrate_mitsunaga, MitsunagaParams, MitsunagaReport};
+pub use options::{
+    calibrate_with, CalibrateOptions, Calibrated, MethodKind, Plan, SamplingKind,
+    DEFAULT_OPTION_PERCENTILE_STEP, DEFAULT_PATCH_RADIUS,
+};
 pub use robertson::{calibrate_robertson, RobertsonParams, RobertsonReport};
 pub use sampling::{observe, select_samples, select_samples_with, Exclusion, Samples, Sampling};

@@ -473,3 +473,21 @@ impl CameraArgs {
         Ok(camera)
     }
 }
+
+/// The value parser of an option that takes a library enum (parsed by its `FromStr`), listing
+/// `names` as the possible values in `--help` and in the error for a wrong one.
+pub fn kinds<T>(
+    names: impl IntoIterator<Item = &'static str>,
+) -> impl clap::builder::TypedValueParser<Value = T>
+where
+    T: std::str::FromStr<Err = String> + Clone + Send + Sync + 'static,
+{
+    clap::builder::TypedValueParser::try_map(clap::builder::PossibleValuesParser::new(names), |s| {
+        s.parse::<T>()
+    })
+}
+
+/// The command-line spelling of a library option field: `shared_weight` → `--shared-weight`.
+pub fn option_name(field: &str) -> String {
+    format!("--{}", field.replace('_', "-"))
+}

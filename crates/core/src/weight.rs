@@ -94,6 +94,24 @@ impl Weight {
     }
 }
 
+impl std::fmt::Display for Weight {
+    /// [`Weight::name`].
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.name())
+    }
+}
+
+impl std::str::FromStr for Weight {
+    type Err = String;
+
+    /// [`Weight::parse`], with a message listing the names.
+    fn from_str(s: &str) -> Result<Self, String> {
+        Weight::parse(s).ok_or_else(|| {
+            format!("unknown weight '{s}' (hat, triangle, robertson, gaussian or gaussian:SIGMA)")
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -3,10 +3,13 @@
 //! benchmarks) go through [`merge`] instead of matching on the methods themselves.
 
 use crate::debevec::{merge_debevec_masked, MergeParams, MergeReport};
+use crate::error::MergeError;
 use crate::error::Result;
 use crate::noise::{merge_noise_optimal, NoiseMergeParams, NoiseModel};
 use crate::robertson::{merge_robertson_masked, RobertsonMergeParams};
-use hdrkit_core::{ExposureStack, Image, Radiance, Response};
+use hdrkit_core::{ExposureStack, Image, Radiance, Response, Weight};
+use std::fmt;
+use std::str::FromStr;
 
 /// A merge method with its parameters.
 #[derive(Clone, Debug, PartialEq)]
@@ -41,6 +44,106 @@ impl MergeMethod {
         MergeMethod::Debevec(MergeParams {
             weight: hdrkit_core::Weight::Triangle,
             shared_weight: true,
+        })
+    }
+}
+
+/// Which merge, without its parameters.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum MergeKind {
+    /// The noise-optimal merge. The default.
+    #[default]
+    NoiseOptimal,
+    /// Debevec & Malik's log-domain average.
+    Debevec,
+    /// Robertson et al.'s least-squares merge.
+    Robertson,
+}
+
+impl MergeKind {
+    /// Every kind.
+    pub const ALL: [MergeKind; 3] = [
+        MergeKind::NoiseOptimal,
+        MergeKind::Debevec,
+        MergeKind::Robertson,
+    ];
+
+    /// The name, as [`MergeMethod::name`].
+    pub fn name(self) -> &'static str {
+        match self {
+            MergeKind::NoiseOptimal => "noise-optimal",
+            MergeKind::Debevec => "debevec",
+            MergeKind::Robertson => "robertson",
+        }
+    }
+}
+
+impl fmt::Display for MergeKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for MergeKind {
+    type Err = String;
+
+    /// A name of [`MergeKind::name`], in any case.
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        MergeKind::ALL
+            .into_iter()
+            .find(|k| k.name().eq_ignore_ascii_case(s.trim()))
+            .ok_or_else(|| format!("unknown merge '{s}' (noise-optimal, debevec, robertson)"))
+    }
+}
+
+/// A merge as a user asks for it: the kind and the options given (`None`/`false`: not given).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct MergeOptions {
+    /// The merge. Default: noise-optimal.
+    pub method: MergeKind,
+    /// Code weight of Debevec's (default hat) and Robertson's (default Robertson's) merges.
+    pub weight: Option<Weight>,
+    /// One weight per pixel, averaged over channels (Debevec's merge only; OpenCV's
+    /// MergeDebevec does this).
+    pub shared_weight: bool,
+}
+
+impl MergeOptions {
+    /// The merge method with its parameters: the options laid over the method's defaults; an
+    /// option the method does not use is [`MergeError::NotApplicable`].
+    pub fn resolve(&self) -> Result<MergeMethod> {
+        let refuse = |option, why| MergeError::NotApplicable {
+            option,
+            chosen: self.method.name(),
+            why,
+        };
+        if self.shared_weight && self.method != MergeKind::Debevec {
+            return Err(refuse("shared_weight", "Debevec's merge only"));
+        }
+        Ok(match self.method {
+            MergeKind::NoiseOptimal => {
+                if self.weight.is_some() {
+                    return Err(refuse(
+                        "weight",
+                        "its weights come from the noise model fitted to the stack; the \
+                         Debevec and Robertson merges take a code weight",
+                    ));
+                }
+                MergeMethod::NoiseOptimal(NoiseMergeParams::default())
+            }
+            MergeKind::Debevec => {
+                let d = MergeParams::default();
+                MergeMethod::Debevec(MergeParams {
+                    weight: self.weight.unwrap_or(d.weight),
+                    shared_weight: self.shared_weight,
+                })
+            }
+            MergeKind::Robertson => {
+                let d = RobertsonMergeParams::default();
+                MergeMethod::Robertson(RobertsonMergeParams {
+                    weight: self.weight.unwrap_or(d.weight),
+                })
+            }
         })
     }
 }
@@ -104,4 +207,54 @@ pub fn merge(
             plain(merge_robertson_masked(stack, response, p, masks, progress)?)
         }
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn options_resolve_to_each_methods_defaults_and_refuse_what_does_not_apply() {
+        let with = |method| MergeOptions {
+            method,
+            ..Default::default()
+        };
+        assert_eq!(
+            with(MergeKind::NoiseOptimal).resolve().unwrap(),
+            MergeMethod::default()
+        );
+        assert_eq!(
+            with(MergeKind::Debevec).resolve().unwrap(),
+            MergeMethod::Debevec(MergeParams::default())
+        );
+        assert_eq!(
+            with(MergeKind::Robertson).resolve().unwrap(),
+            MergeMethod::Robertson(RobertsonMergeParams::default())
+        );
+        let opencv = MergeOptions {
+            method: MergeKind::Debevec,
+            weight: Some(Weight::Triangle),
+            shared_weight: true,
+        };
+        assert_eq!(opencv.resolve().unwrap(), MergeMethod::opencv_debevec());
+        for bad in [
+            MergeOptions {
+                weight: Some(Weight::Hat),
+                ..with(MergeKind::NoiseOptimal)
+            },
+            MergeOptions {
+                shared_weight: true,
+                ..with(MergeKind::Robertson)
+            },
+        ] {
+            let e = bad.resolve().unwrap_err().to_string();
+            assert!(
+                e.contains("does not apply") && e.contains(bad.method.name()),
+                "{e}"
+            );
+        }
+        for k in MergeKind::ALL {
+            assert_eq!(k.to_string().parse::<MergeKind>(), Ok(k));
+        }
+    }
 }

@@ -1,11 +1,10 @@
 //! `hdrkit calibrate`: recover the inverse camera response from an exposure stack.
 
 use crate::common::{say, Ctx, Format, Outputs, StackArgs};
-use anyhow::{Context, Result};
-use clap::{Args as ClapArgs, ValueEnum};
-use hdrkit_calibrate::robertson::RobertsonParams;
+use anyhow::Result;
+use clap::Args as ClapArgs;
 use hdrkit_calibrate::{
-    calibrate_auto, AutoParams, DebevecParams, Exclusion, MethodReport, MitsunagaParams, Sampling,
+    calibrate_with, CalibrateError, CalibrateOptions, MethodKind, MethodReport, SamplingKind,
 };
 use hdrkit_core::{ExposureStack, Response, Weight};
 use serde_json::json;
@@ -23,9 +22,18 @@ use std::path::PathBuf;
 /// Example: hdrkit calibrate --method robertson --exposures stack.txt -o response.csv --plot curve.png
 #[derive(ClapArgs, Debug)]
 pub struct Args {
-    /// Recovery method (overrides --calibration).
-    #[arg(long, value_enum)]
-    pub method: Option<Method>,
+    /// Recovery method (overrides --calibration): auto (the default: Debevec at three
+    /// smoothness weights, Robertson and Mitsunaga-Nayar, with the options given, are each scored
+    /// by leave-one-out prediction of the stack's own frames on a subsampled copy, and the best —
+    /// the most conservative when the frames cannot tell them apart — calibrates the whole stack;
+    /// Robertson is not tried on brackets whose ratios are all powers of one ratio, where its
+    /// curve is ambiguous; --json gives every candidate's score), debevec (Debevec & Malik 1997:
+    /// smoothness-regularised least squares on samples), robertson (Robertson, Borman & Stevenson
+    /// 2003: alternating irradiance and response estimates over every pixel; any bit depth) or
+    /// mitsunaga (Mitsunaga & Nayar 1999: polynomial inverse response, order selected from the
+    /// data).
+    #[arg(long, value_parser = crate::common::kinds::<MethodKind>(MethodKind::ALL.map(MethodKind::name)))]
+    pub method: Option<MethodKind>,
     #[command(flatten)]
     pub calib: CalibArgs,
     #[command(flatten)]
@@ -41,29 +49,10 @@ pub struct Args {
     pub reference: Option<PathBuf>,
 }
 
-/// Response-recovery methods.
-#[derive(Clone, Copy, Debug, PartialEq, ValueEnum)]
-pub enum Method {
-    /// The stack chooses: Debevec, Robertson and Mitsunaga-Nayar (with the options given) are
-    /// each scored by leave-one-out prediction of the stack's own frames on a subsampled copy,
-    /// and the best (the most conservative method when the frames cannot tell them apart)
-    /// calibrates the whole stack; every candidate's score is reported (--json).
-    /// Robertson is not tried on brackets whose ratios are all powers of one ratio, where its
-    /// curve is ambiguous. The default.
-    Auto,
-    /// Debevec & Malik 1997: smoothness-regularised least squares on samples.
-    Debevec,
-    /// Robertson, Borman & Stevenson 2003: alternating irradiance and response estimates over
-    /// every pixel; any bit depth.
-    Robertson,
-    /// Mitsunaga & Nayar 1999: polynomial inverse response, order selected from the data.
-    Mitsunaga,
-}
-
 impl CalibArgs {
     /// The recovery method `--calibration` names; a calibration file is an error where a
     /// command recovers the response itself.
-    pub fn method(&self) -> Result<Method> {
+    pub fn method(&self) -> Result<MethodKind> {
         match &self.calibration {
             CalibrationArg::Method(m) => Ok(*m),
             CalibrationArg::File(p) => anyhow::bail!(
@@ -74,24 +63,12 @@ impl CalibArgs {
     }
 }
 
-impl Method {
-    /// The method's name on the command line.
-    pub fn name(self) -> &'static str {
-        match self {
-            Method::Auto => "auto",
-            Method::Debevec => "debevec",
-            Method::Robertson => "robertson",
-            Method::Mitsunaga => "mitsunaga",
-        }
-    }
-}
-
 /// What `--calibration` names: a response-recovery method, or (for `merge`) a photometric
 /// calibration file from `hdrkit photometric calibrate`.
 #[derive(Clone, Debug, PartialEq)]
 pub enum CalibrationArg {
     /// Recover the response from the stack with this method.
-    Method(Method),
+    Method(MethodKind),
     /// A calibration file (response + absolute scale).
     File(PathBuf),
 }
@@ -99,7 +76,7 @@ pub enum CalibrationArg {
 /// Parses `--calibration`: a method name first, else the path of an existing file (or a
 /// `.json` one, so a missing calibration file is reported as such, not as an unknown method).
 fn parse_calibration(s: &str) -> std::result::Result<CalibrationArg, String> {
-    if let Ok(m) = Method::from_str(s, true) {
+    if let Ok(m) = s.parse::<MethodKind>() {
         return Ok(CalibrationArg::Method(m));
     }
     let p = PathBuf::from(s);
@@ -123,7 +100,8 @@ pub struct CalibArgs {
     /// the same as --calibration-file).
     #[arg(long, value_name = "METHOD|cal.json", default_value = "auto", value_parser = parse_calibration)]
     pub calibration: CalibrationArg,
-    /// Number of samples (patches or single pixels; Debevec and Mitsunaga).
+    /// Number of samples (patches or single pixels; Debevec and Mitsunaga). Default 200 for
+    /// Debevec, 20000 for Mitsunaga.
     #[arg(long)]
     pub samples: Option<usize>,
     /// Debevec smoothness weight λ. It goes with the sample count: default 100 for 200 pixel or
@@ -131,45 +109,48 @@ pub struct CalibArgs {
     /// uses 10 with its 70 samples).
     #[arg(long)]
     pub lambda: Option<f64>,
-    /// Samples: patches (mean codes of (2r+1)² patches at random positions: averages out sensor
-    /// noise; Debevec's default), random (single pixels), grid (single pixels on OpenCV's grid),
-    /// percentile (the codes at percentiles of each exposure's histogram: registration-free;
-    /// Mitsunaga's default) or histogram (Grossberg-Nayar quantiles).
-    #[arg(long, value_parser = ["patches", "random", "grid", "percentile", "histogram"])]
-    pub sampling: Option<String>,
-    /// Patch half-width r for --sampling patches.
-    #[arg(long, default_value_t = 1, value_name = "R")]
-    pub patch_radius: usize,
-    /// Step between percentiles for --sampling percentile, in percent (the stereo seed uses 5).
-    #[arg(long, default_value_t = 1.0, value_name = "PERCENT")]
-    pub percentile_step: f64,
-    /// Quantile levels for --sampling histogram.
-    #[arg(long, default_value_t = 256, value_name = "N")]
-    pub quantiles: usize,
+    /// Samples (Debevec and Mitsunaga): patches (mean codes of (2r+1)² patches at random
+    /// positions: averages out sensor noise; Debevec's default), random (single pixels), grid
+    /// (single pixels on OpenCV's grid), percentile (the codes at percentiles of each exposure's
+    /// histogram: registration-free; Mitsunaga's default) or histogram (Grossberg-Nayar
+    /// quantiles).
+    #[arg(long, value_parser = crate::common::kinds::<SamplingKind>(SamplingKind::ALL.map(SamplingKind::name)))]
+    pub sampling: Option<SamplingKind>,
+    /// Patch half-width r for patch sampling (default 1: 3×3 patches).
+    #[arg(long, value_name = "R")]
+    pub patch_radius: Option<usize>,
+    /// Step between percentiles for percentile sampling, in percent (default 1; the stereo seed
+    /// uses 5).
+    #[arg(long, value_name = "PERCENT")]
+    pub percentile_step: Option<f64>,
+    /// Quantile levels for histogram sampling (default 256).
+    #[arg(long, value_name = "N")]
+    pub quantiles: Option<usize>,
     /// Never sample pixels of this colour in any frame (codes R,G,B), e.g. the pure-blue border
     /// fill of registered stacks: --exclude-fill 0,0,255.
     #[arg(long, value_name = "R,G,B", value_parser = parse_rgb)]
     pub exclude_fill: Option<[u16; 3]>,
-    /// Seed of random and patch sampling.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// Code weight: hat (Debevec & Malik, 0 at both ends), triangle (OpenCV's, never 0),
-    /// robertson (Robertson's Gaussian, 0 at both ends) or gaussian[:SIGMA] (normalised codes,
-    /// σ 0.2). Default: hat for Debevec, robertson for Robertson.
-    #[arg(long, value_parser = parse_weight)]
-    pub weight: Option<String>,
-    /// Mitsunaga: highest polynomial order tried.
-    #[arg(long, default_value_t = 10)]
-    pub max_order: usize,
+    /// Seed of random and patch sampling (default 0).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Code weight (Debevec and Robertson; with `merge`, the merge's too): hat (Debevec & Malik,
+    /// 0 at both ends), triangle (OpenCV's, never 0), robertson (Robertson's Gaussian, 0 at both
+    /// ends) or gaussian[:SIGMA] (normalised codes, σ 0.2). Default: hat for Debevec, robertson
+    /// for Robertson.
+    #[arg(long)]
+    pub weight: Option<Weight>,
+    /// Mitsunaga: highest polynomial order tried (default 10).
+    #[arg(long)]
+    pub max_order: Option<usize>,
     /// Mitsunaga: use this order instead of selecting one.
     #[arg(long)]
     pub order: Option<usize>,
     /// Mitsunaga: refine the exposure ratios (for approximate times).
     #[arg(long)]
     pub refine_ratios: bool,
-    /// Robertson: iteration limit.
-    #[arg(long, default_value_t = 30)]
-    pub max_iter: usize,
+    /// Robertson: iteration limit (default 30).
+    #[arg(long)]
+    pub max_iter: Option<usize>,
     /// Robertson: OpenCV's settings (every pixel, its L1-sum stopping rule with threshold 0.01,
     /// no acceleration) instead of hdrkit's.
     #[arg(long)]
@@ -177,24 +158,47 @@ pub struct CalibArgs {
 }
 
 impl Default for CalibArgs {
-    /// The command-line defaults.
+    /// The command-line defaults: nothing given.
     fn default() -> Self {
         CalibArgs {
-            calibration: CalibrationArg::Method(Method::Auto),
+            calibration: CalibrationArg::Method(MethodKind::Auto),
             samples: None,
             lambda: None,
             sampling: None,
-            patch_radius: 1,
-            percentile_step: 1.0,
-            quantiles: 256,
+            patch_radius: None,
+            percentile_step: None,
+            quantiles: None,
             exclude_fill: None,
-            seed: 0,
+            seed: None,
             weight: None,
-            max_order: 10,
+            max_order: None,
             order: None,
             refine_ratios: false,
-            max_iter: 30,
+            max_iter: None,
             opencv_robertson: false,
+        }
+    }
+}
+
+impl CalibArgs {
+    /// The library's options for `method`: every field as given.
+    pub fn options(&self, method: MethodKind) -> CalibrateOptions {
+        CalibrateOptions {
+            method,
+            samples: self.samples,
+            lambda: self.lambda,
+            sampling: self.sampling,
+            patch_radius: self.patch_radius,
+            percentile_step: self.percentile_step,
+            quantiles: self.quantiles,
+            exclude_fill: self.exclude_fill,
+            seed: self.seed,
+            weight: self.weight,
+            max_order: self.max_order,
+            order: self.order,
+            refine_ratios: self.refine_ratios,
+            max_iter: self.max_iter,
+            opencv_robertson: self.opencv_robertson,
         }
     }
 }
@@ -206,108 +210,6 @@ fn parse_rgb(s: &str) -> std::result::Result<[u16; 3], String> {
         .collect::<std::result::Result<_, _>>()
         .map_err(|e| format!("'{s}': {e}"))?;
     <[u16; 3]>::try_from(v).map_err(|_| format!("'{s}': expected three codes R,G,B"))
-}
-
-/// Checks a --weight value.
-fn parse_weight(s: &str) -> std::result::Result<String, String> {
-    Weight::parse(s).map(|_| s.to_string()).ok_or_else(|| {
-        format!("unknown weight '{s}' (hat, triangle, robertson, gaussian or gaussian:SIGMA)")
-    })
-}
-
-impl CalibArgs {
-    /// The --weight given, or `default`.
-    pub fn weight_or(&self, default: Weight) -> Result<Weight> {
-        match &self.weight {
-            None => Ok(default),
-            Some(w) => Weight::parse(w).ok_or_else(|| anyhow::anyhow!("unknown weight '{w}'")),
-        }
-    }
-
-    /// The sampling these options describe, or `default` when none was asked for.
-    fn sampling_or(&self, default: Sampling) -> Sampling {
-        match self.sampling.as_deref() {
-            Some("grid") => Sampling::Grid,
-            Some("random") => Sampling::Random { seed: self.seed },
-            Some("patches") => Sampling::Patches {
-                seed: self.seed,
-                radius: self.patch_radius,
-            },
-            Some("percentile") => Sampling::Percentile {
-                step: self.percentile_step,
-            },
-            Some("histogram") => Sampling::Histogram {
-                quantiles: self.quantiles,
-            },
-            _ => default,
-        }
-    }
-
-    fn exclusion(&self, default: Exclusion) -> Exclusion {
-        Exclusion {
-            fill: self.exclude_fill,
-            ..default
-        }
-    }
-
-    /// Debevec parameters.
-    pub fn debevec(&self) -> Result<DebevecParams> {
-        let d = DebevecParams::default();
-        let sampling = self.sampling_or(Sampling::Patches {
-            seed: self.seed,
-            radius: self.patch_radius,
-        });
-        Ok(DebevecParams {
-            samples: self.samples.unwrap_or(d.samples),
-            lambda: self.lambda.unwrap_or(if sampling.is_quantile() {
-                10.0
-            } else {
-                d.lambda
-            }),
-            sampling,
-            weight: self.weight_or(Weight::Hat)?,
-            exclusion: self.exclusion(d.exclusion),
-            ..d
-        })
-    }
-
-    /// Mitsunaga-Nayar parameters.
-    pub fn mitsunaga(&self) -> MitsunagaParams {
-        let d = MitsunagaParams::default();
-        MitsunagaParams {
-            max_order: self.max_order,
-            order: self.order,
-            sampling: self.sampling_or(d.sampling),
-            samples: self.samples.unwrap_or(d.samples),
-            exclusion: self.exclusion(d.exclusion),
-            refine_ratios: self.refine_ratios,
-            ..d
-        }
-    }
-
-    /// Robertson parameters.
-    pub fn robertson(&self) -> Result<RobertsonParams> {
-        let base = if self.opencv_robertson {
-            RobertsonParams::opencv()
-        } else {
-            RobertsonParams::default()
-        };
-        Ok(RobertsonParams {
-            max_iter: self.max_iter,
-            weight: self.weight_or(Weight::Robertson)?,
-            ..base
-        })
-    }
-}
-
-/// The library method for one explicit CLI method.
-fn library_method(args: &CalibArgs, method: Method) -> Result<hdrkit_calibrate::Method> {
-    Ok(match method {
-        Method::Debevec => hdrkit_calibrate::Method::Debevec(args.debevec()?),
-        Method::Robertson => hdrkit_calibrate::Method::Robertson(args.robertson()?),
-        Method::Mitsunaga => hdrkit_calibrate::Method::Mitsunaga(args.mitsunaga()),
-        Method::Auto => anyhow::bail!("auto is not a single method"),
-    })
 }
 
 /// A one-line summary and a JSON report of one method's calibration.
@@ -391,67 +293,48 @@ fn describe(
     }
 }
 
-/// Runs a calibration method and reports it (a line on stderr, a JSON report); shared with
-/// `merge`, `check-stack` and `demo`. Every curve is made physically valid over the codes the
-/// stack uses (positive, non-decreasing); what had to be repaired is said and reported.
-/// `auto` scores the three methods (with these options) and keeps the best.
+/// Runs a calibration and reports it (a line on stderr, a JSON report); shared with `merge`,
+/// `check-stack`, `demo` and `photometric`. Every curve is made physically valid over the codes
+/// the stack uses (positive, non-decreasing); what had to be repaired is said and reported.
 pub fn calibrate(
     stack: &ExposureStack,
     args: &CalibArgs,
-    method: Method,
+    method: MethodKind,
 ) -> Result<(Response, serde_json::Value)> {
     let names: Vec<&str> = stack.frames().iter().map(|f| f.name.as_str()).collect();
     let context = || format!("calibrating {}", names.join(", "));
-    let none = &hdrkit_core::no_progress;
-    let (chosen, cal, auto) = if method == Method::Auto {
-        // The library's candidates, with the options given on the command line laid over each
-        // (a --lambda replaces the Debevec variants' own smoothness weights).
-        let overlay = |c: hdrkit_calibrate::Method| -> Result<hdrkit_calibrate::Method> {
-            Ok(match c {
-                hdrkit_calibrate::Method::Debevec(p) => {
-                    let mut d = args.debevec()?;
-                    if args.lambda.is_none() {
-                        d.lambda = p.lambda;
-                    }
-                    hdrkit_calibrate::Method::Debevec(d)
-                }
-                hdrkit_calibrate::Method::Robertson(_) => library_method(args, Method::Robertson)?,
-                hdrkit_calibrate::Method::Mitsunaga(_) => library_method(args, Method::Mitsunaga)?,
-            })
-        };
-        let defaults = AutoParams::default();
-        let mut candidates = defaults
-            .candidates
-            .into_iter()
-            .map(overlay)
-            .collect::<Result<Vec<_>>>()?;
-        candidates.dedup();
-        let params = AutoParams {
-            candidates,
-            fallback: overlay(defaults.fallback)?,
-            ..AutoParams::default()
-        };
-        let a = calibrate_auto(stack, &params, none).with_context(context)?;
+    let done = calibrate_with(stack, &args.options(method), &hdrkit_core::no_progress).map_err(
+        |e| match e {
+            // The library names its option fields; here they are command-line options.
+            CalibrateError::NotApplicable {
+                option,
+                chosen,
+                applies_to,
+            } => anyhow::anyhow!(
+                "{} does not apply to {chosen} (only to {})",
+                crate::common::option_name(option),
+                applies_to.join(", ")
+            ),
+            e => anyhow::Error::new(e).context(context()),
+        },
+    )?;
+    let auto = done.auto().map(|a| {
         say(format!("automatic calibration: {}", a.summary()));
         let scores: Vec<serde_json::Value> = a
             .scores
             .iter()
             .map(|s| json!({ "calibration": s.calibration, "merge": s.merge, "psnr_db": s.psnr_db, "held_out_scored": s.scored_folds, "failure": s.failure }))
             .collect();
-        let auto = json!({
+        json!({
             "chosen": a.method.name(),
             "chosen_settings": a.method.label(),
             "candidates": scores,
             "held_out_frames": a.folds,
             "subsample_step": a.step,
-        });
-        (a.method, a.calibration, Some(auto))
-    } else {
-        let m = library_method(args, method)?;
-        let cal = hdrkit_calibrate::calibrate(stack, &m, none).with_context(context)?;
-        (m, cal, None)
-    };
-    let (summary, mut report) = describe(&chosen, &cal.report);
+        })
+    });
+    let (chosen, cal) = (done.method(), done.calibration());
+    let (summary, mut report) = describe(chosen, &cal.report);
     for r in &cal.repairs {
         say(format!("warning: {r}; repaired (isotonic regression)"));
     }
@@ -473,7 +356,7 @@ pub fn calibrate(
         "calibrated {} exposures with {summary}",
         stack.len()
     ));
-    Ok((cal.response, report))
+    Ok((cal.response.clone(), report))
 }
 
 /// Writes the response plot.

@@ -1,12 +1,12 @@
 //! `hdrkit check-stack`: leave-one-out exposure prediction on a real stack.
 
 use crate::cmd::calibrate::{calibrate, CalibArgs};
-use crate::cmd::merge::{merge_with, Method as MergeMethod};
+use crate::cmd::merge::merge_method;
 use crate::common::{read_response_for, say, Ctx, StackArgs};
 use anyhow::Result;
 use clap::Args as ClapArgs;
-use hdrkit_core::Weight;
 use hdrkit_evaluate::{check_stack, WellExposed};
+use hdrkit_merge::{MergeKind, MergeOptions};
 use serde_json::json;
 use std::path::PathBuf;
 
@@ -21,9 +21,9 @@ use std::path::PathBuf;
 /// Example: hdrkit check-stack --merge noise-optimal --exposures stack.txt --json
 #[derive(ClapArgs, Debug)]
 pub struct Args {
-    /// Merge method under test.
-    #[arg(long, value_enum, default_value_t = MergeMethod::NoiseOptimal)]
-    pub merge: MergeMethod,
+    /// Merge method under test: noise-optimal (the default), debevec or robertson.
+    #[arg(long, default_value = "noise-optimal", value_parser = crate::common::kinds::<MergeKind>(MergeKind::ALL.map(MergeKind::name)))]
+    pub merge: MergeKind,
     /// Use this response instead of calibrating on each sub-stack.
     #[arg(long, value_name = "CSV")]
     pub response: Option<PathBuf>,
@@ -43,27 +43,18 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         .as_deref()
         .map(|p| read_response_for(p, &stack, a.resample_response))
         .transpose()?;
-    let weight = a
-        .calib
-        .weight
-        .as_ref()
-        .map(|_| a.calib.weight_or(Weight::Hat))
-        .transpose()?;
+    let merge = merge_method(&MergeOptions {
+        method: a.merge,
+        weight: a.calib.weight,
+        shared_weight: false,
+    })?;
     let method = a.calib.method()?;
     let held = check_stack(&stack, WellExposed::default(), |sub| -> Result<_> {
         let response = match &fixed {
             Some(r) => r.clone(),
             None => calibrate(sub, &a.calib, method)?.0,
         };
-        let merged = merge_with(
-            a.merge,
-            sub,
-            &response,
-            weight,
-            false,
-            None,
-            &hdrkit_core::no_progress,
-        )?;
+        let merged = hdrkit_merge::merge(sub, &response, &merge, None, &hdrkit_core::no_progress)?;
         Ok((response, merged.radiance))
     })?;
     say(format!(

@@ -1,7 +1,6 @@
 //! `hdrkit demo`: the whole pipeline on a real exposure stack embedded in the binary.
 
 use crate::cmd::calibrate::{calibrate, write_plot, CalibArgs};
-use crate::cmd::merge::{merge_with, Method as MergeMethod};
 use crate::common::{progress_bar, say, Ctx, Format, Outputs};
 use anyhow::Result;
 use clap::Args as ClapArgs;
@@ -80,12 +79,10 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
     hdrkit_io::write_response(&out("response.csv"), &response)?;
     write_plot(&out("response.png"), &response, None)?;
     let bar = progress_bar(ctx, stack.height() as u64, "merging");
-    let merged = merge_with(
-        MergeMethod::NoiseOptimal,
+    let merged = hdrkit_merge::merge(
         &stack,
         &response,
-        None,
-        false,
+        &hdrkit_merge::MergeMethod::default(),
         None,
         &|d, _| bar.set_position(d),
     )?;

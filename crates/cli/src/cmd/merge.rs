@@ -4,10 +4,7 @@ use crate::cmd::calibrate::{calibrate, CalibArgs, CalibrationArg};
 use crate::common::{progress_bar, read_response_for, say, Ctx, Format, Outputs, StackArgs};
 use anyhow::Result;
 use clap::{Args as ClapArgs, ValueEnum};
-use hdrkit_core::{ExposureStack, Image, Response, Weight};
-use hdrkit_merge::{
-    robertson::RobertsonMergeParams, MergeMethod, MergeParams, Merged, NoiseMergeParams,
-};
+use hdrkit_merge::{MergeError, MergeKind, MergeMethod, MergeOptions};
 use serde_json::json;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -26,8 +23,15 @@ fn ms(t: Instant) -> f64 {
 /// Example: hdrkit merge --response response.csv --times 1/30,1/8,1/2,2 a.jpg b.jpg c.jpg d.jpg -o out.exr
 #[derive(ClapArgs, Debug)]
 pub struct Args {
-    /// Merge method.
-    #[arg(long, value_enum, default_value_t = Method::NoiseOptimal)]
+    /// Merge method: noise-optimal (the default: inverse-variance weights from a noise model
+    /// fitted to the stack, Granados et al. 2010; lowest noise, with a per-value uncertainty; most
+    /// accurate on every reference in docs/RESULTS.md), debevec (Debevec & Malik 1997: weighted
+    /// average of ln f⁻¹(z) − ln t, hat weight by default), robertson (Robertson et al. 2003:
+    /// Σ w·t·f⁻¹(z) / Σ w·t², Robertson weight by default) or mertens (Mertens et al. 2007
+    /// exposure fusion: no response, no times, no radiance; a display-ready picture blended from
+    /// the best-exposed, most contrasted, most saturated parts of each frame, the paper's weights
+    /// 1/1/1 — OpenCV's exposure weight defaults to 0; output .png/.tif or a float file).
+    #[arg(long, default_value = "noise-optimal", value_parser = crate::common::kinds::<Method>(Method::NAMES))]
     pub method: Method,
     /// Inverse response CSV (hdrkit's `code,r,g,b` or OpenCV's headerless B,G,R table).
     #[arg(long, value_name = "CSV")]
@@ -75,32 +79,37 @@ pub struct Args {
     pub output: PathBuf,
 }
 
-/// Merge methods.
-#[derive(Clone, Copy, Debug, PartialEq, ValueEnum)]
+/// What `--method` names: one of the library's radiance merges, or exposure fusion (a separate
+/// stage that makes a picture, not a radiance map).
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Method {
-    /// Debevec & Malik 1997: weighted average of ln f⁻¹(z) − ln t (hat weight by default).
-    Debevec,
-    /// Robertson et al. 2003: Σ w·t·f⁻¹(z) / Σ w·t² (Robertson weight by default).
-    Robertson,
-    /// Inverse-variance weights from a noise model fitted to the stack (Granados et al. 2010);
-    /// lowest noise, with a per-value uncertainty (the default: most accurate on every reference
-    /// in docs/RESULTS.md).
-    NoiseOptimal,
-    /// Mertens et al. 2007 exposure fusion: no response, no times, no radiance; a display-ready
-    /// picture blended from the best-exposed, most contrasted, most saturated parts of each frame
-    /// (the paper's weights 1/1/1; OpenCV's exposure weight defaults to 0). Output .png/.tif or a
-    /// float file.
+    /// A radiance merge.
+    Merge(MergeKind),
+    /// Mertens et al.'s exposure fusion.
     Mertens,
 }
 
 impl Method {
+    /// Every name `--method` takes.
+    const NAMES: [&'static str; 4] = ["noise-optimal", "debevec", "robertson", "mertens"];
+
     /// The name as given on the command line.
     pub fn name(self) -> &'static str {
         match self {
-            Method::Debevec => "debevec",
-            Method::Robertson => "robertson",
-            Method::NoiseOptimal => "noise-optimal",
+            Method::Merge(k) => k.name(),
             Method::Mertens => "mertens",
+        }
+    }
+}
+
+impl std::str::FromStr for Method {
+    type Err = String;
+
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        if s.eq_ignore_ascii_case("mertens") {
+            Ok(Method::Mertens)
+        } else {
+            s.parse().map(Method::Merge)
         }
     }
 }
@@ -114,31 +123,20 @@ pub enum UncertaintyKind {
     Variance,
 }
 
-/// Runs one merge method through the library's single entry; shared with `check-stack` and
-/// `demo`. `weight` replaces the method's default code weight (Debevec, Robertson).
-pub fn merge_with(
-    method: Method,
-    stack: &ExposureStack,
-    response: &Response,
-    weight: Option<Weight>,
-    shared_weight: bool,
-    masks: Option<&[Image<u8>]>,
-    progress: hdrkit_core::Progress<'_>,
-) -> Result<Merged> {
-    let m = match method {
-        Method::Debevec => MergeMethod::Debevec(MergeParams {
-            weight: weight.unwrap_or(Weight::Hat),
-            shared_weight,
-        }),
-        Method::Robertson => MergeMethod::Robertson(RobertsonMergeParams {
-            weight: weight.unwrap_or(Weight::Robertson),
-        }),
-        Method::NoiseOptimal => MergeMethod::NoiseOptimal(NoiseMergeParams::default()),
-        Method::Mertens => {
-            anyhow::bail!("mertens fuses pictures and makes no radiance map; use `hdrkit merge --method mertens`")
-        }
-    };
-    Ok(hdrkit_merge::merge(stack, response, &m, masks, progress)?)
+/// The library's merge for `options`, its refusal of an option that does not apply worded with
+/// the command-line names; shared with `check-stack` and `demo`.
+pub fn merge_method(options: &MergeOptions) -> Result<MergeMethod> {
+    options.resolve().map_err(|e| match e {
+        MergeError::NotApplicable {
+            option,
+            chosen,
+            why,
+        } => anyhow::anyhow!(
+            "{} does not apply to --method {chosen} ({why})",
+            crate::common::option_name(option)
+        ),
+        e => e.into(),
+    })
 }
 
 /// Exposure fusion: the frames need no times (EXIF or --times are used only to order them).
@@ -217,27 +215,19 @@ fn run_mertens(ctx: &Ctx, a: &Args) -> Result<()> {
 }
 
 pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
-    if a.method == Method::Mertens {
-        return run_mertens(ctx, &a);
-    }
-    if a.uncertainty.is_some() && a.method != Method::NoiseOptimal {
+    let kind = match a.method {
+        Method::Mertens => return run_mertens(ctx, &a),
+        Method::Merge(k) => k,
+    };
+    if a.uncertainty.is_some() && kind != MergeKind::NoiseOptimal {
         anyhow::bail!("--uncertainty needs --method noise-optimal");
     }
     // Options of another method are refused, not ignored.
-    if a.method == Method::NoiseOptimal && a.calib.weight.is_some() {
-        anyhow::bail!(
-            "--weight does not apply to --method noise-optimal (its weights come from the noise \
-             model fitted to the stack); use --method debevec or robertson to choose a code weight"
-        );
-    }
-    if a.shared_weight && a.method != Method::Debevec {
-        anyhow::bail!(
-            "--shared-weight applies to --method debevec only, not {}",
-            a.method
-                .to_possible_value()
-                .map_or("this method".into(), |v| v.get_name().to_string())
-        );
-    }
+    let method = merge_method(&MergeOptions {
+        method: kind,
+        weight: a.calib.weight,
+        shared_weight: a.shared_weight,
+    })?;
     let outputs = Outputs::new()
         .with(&a.output, Format::Radiance)
         .with_opt(a.uncertainty.as_ref(), Format::Radiance)
@@ -284,19 +274,13 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
             let method = match &a.calib.calibration {
                 CalibrationArg::Method(m) => *m,
                 // A calibration file without a response table: recover one as by default.
-                CalibrationArg::File(_) => crate::cmd::calibrate::Method::Auto,
+                CalibrationArg::File(_) => hdrkit_calibrate::MethodKind::Auto,
             };
             let (r, rep) = calibrate(&stack, &a.calib, method)?;
             (r, Some(rep))
         }
     };
     let calibrate_ms = ms(clock);
-    let weight = a
-        .calib
-        .weight
-        .as_ref()
-        .map(|_| a.calib.weight_or(Weight::Hat))
-        .transpose()?;
     let ghosts = if a.deghost {
         let g =
             hdrkit_align::ghost_masks(&stack, &response, &hdrkit_align::DeghostParams::default())?;
@@ -315,15 +299,9 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
     let mut result = None;
     for _ in 0..a.repeat.max(1) {
         let clock = Instant::now();
-        let m = merge_with(
-            a.method,
-            &stack,
-            &response,
-            weight,
-            a.shared_weight,
-            masks,
-            &|d, _| bar.set_position(d),
-        )?;
+        let m = hdrkit_merge::merge(&stack, &response, &method, masks, &|d, _| {
+            bar.set_position(d)
+        })?;
         runs.push(ms(clock));
         result = Some(m);
     }
@@ -388,7 +366,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         "output": a.output,
         "uncertainty": a.uncertainty,
         "mask": a.mask,
-        "weight": weight.map(|w| w.name()),
+        "weight": a.calib.weight.map(|w| w.name()),
         "pixels": rep.pixels,
         "clipped_high": rep.clipped_high,
         "clipped_low": rep.clipped_low,

@@ -1,6 +1,6 @@
 //! `hdrkit photometric`: absolute luminance (cd/m²) from any camera, HDR sensors included.
 
-use crate::cmd::calibrate::{calibrate, CalibArgs, Method as CalibMethod};
+use crate::cmd::calibrate::{calibrate, CalibArgs};
 use crate::common::{parse_f64_pair, say, Ctx, Format, Outputs, StackArgs};
 use anyhow::{Context, Result};
 use clap::{Args as ClapArgs, Subcommand, ValueEnum};
@@ -390,7 +390,11 @@ fn calibrate_cmd(ctx: &Ctx, a: CalibrateArgs) -> Result<()> {
         let r = match &a.response {
             Some(p) => crate::common::read_response_for(p, &stack, false)?,
             None => {
-                let (r, rep) = calibrate(&stack, &CalibArgs::default(), CalibMethod::Robertson)?;
+                let (r, rep) = calibrate(
+                    &stack,
+                    &CalibArgs::default(),
+                    hdrkit_calibrate::MethodKind::Robertson,
+                )?;
                 robertson = Some(rep);
                 r
             }
