@@ -11,8 +11,6 @@ use crate::robertson::RobertsonParams;
 use crate::sampling::{Exclusion, Sampling};
 use crate::{DebevecParams, MitsunagaParams};
 use hdrkit_core::{ExposureStack, Weight};
-use std::fmt;
-use std::str::FromStr;
 
 /// Which response recovery: the stack's own choice or one method.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
@@ -28,45 +26,12 @@ pub enum MethodKind {
     Mitsunaga,
 }
 
-impl MethodKind {
-    /// Every kind, in the order of the documentation.
-    pub const ALL: [MethodKind; 4] = [
-        MethodKind::Auto,
-        MethodKind::Debevec,
-        MethodKind::Robertson,
-        MethodKind::Mitsunaga,
-    ];
-
-    /// The name: `auto`, `debevec`, `robertson` or `mitsunaga`.
-    pub fn name(self) -> &'static str {
-        match self {
-            MethodKind::Auto => "auto",
-            MethodKind::Debevec => "debevec",
-            MethodKind::Robertson => "robertson",
-            MethodKind::Mitsunaga => "mitsunaga",
-        }
-    }
-}
-
-impl fmt::Display for MethodKind {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for MethodKind {
-    type Err = String;
-
-    /// A name of [`MethodKind::name`], in any case.
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
-        MethodKind::ALL
-            .into_iter()
-            .find(|k| k.name().eq_ignore_ascii_case(s.trim()))
-            .ok_or_else(|| {
-                format!("unknown calibration method '{s}' (auto, debevec, robertson, mitsunaga)")
-            })
-    }
-}
+hdrkit_core::named_enum!(MethodKind, "calibration method", {
+    Auto => "auto",
+    Debevec => "debevec",
+    Robertson => "robertson",
+    Mitsunaga => "mitsunaga",
+});
 
 /// How samples are drawn, without the numbers that go with each way ([`Sampling`] has them).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -83,27 +48,15 @@ pub enum SamplingKind {
     Histogram,
 }
 
+hdrkit_core::named_enum!(SamplingKind, "sampling", {
+    Patches => "patches",
+    Random => "random",
+    Grid => "grid",
+    Percentile => "percentile",
+    Histogram => "histogram",
+});
+
 impl SamplingKind {
-    /// Every kind.
-    pub const ALL: [SamplingKind; 5] = [
-        SamplingKind::Patches,
-        SamplingKind::Random,
-        SamplingKind::Grid,
-        SamplingKind::Percentile,
-        SamplingKind::Histogram,
-    ];
-
-    /// The name, as [`Sampling::name`].
-    pub fn name(self) -> &'static str {
-        match self {
-            SamplingKind::Patches => "patches",
-            SamplingKind::Random => "random",
-            SamplingKind::Grid => "grid",
-            SamplingKind::Percentile => "percentile",
-            SamplingKind::Histogram => "histogram",
-        }
-    }
-
     /// The name in a sentence: `patch sampling`, `grid sampling`, …
     pub fn label(self) -> &'static str {
         match self {
@@ -124,26 +77,6 @@ impl SamplingKind {
             Sampling::Percentile { .. } => SamplingKind::Percentile,
             Sampling::Histogram { .. } => SamplingKind::Histogram,
         }
-    }
-}
-
-impl fmt::Display for SamplingKind {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for SamplingKind {
-    type Err = String;
-
-    /// A name of [`SamplingKind::name`], in any case.
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
-        SamplingKind::ALL
-            .into_iter()
-            .find(|k| k.name().eq_ignore_ascii_case(s.trim()))
-            .ok_or_else(|| {
-                format!("unknown sampling '{s}' (patches, random, grid, percentile, histogram)")
-            })
     }
 }
 
@@ -596,11 +529,11 @@ mod tests {
 
     #[test]
     fn kinds_parse_their_names_in_any_case() {
-        for k in MethodKind::ALL {
+        for &k in MethodKind::ALL {
             assert_eq!(k.name().to_uppercase().parse::<MethodKind>(), Ok(k));
             assert_eq!(k.to_string(), k.name());
         }
-        for k in SamplingKind::ALL {
+        for &k in SamplingKind::ALL {
             assert_eq!(k.name().parse::<SamplingKind>(), Ok(k));
         }
         assert!("fast"

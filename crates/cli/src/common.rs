@@ -476,15 +476,15 @@ impl CameraArgs {
 
 /// The value parser of an option that takes a library enum (parsed by its `FromStr`), listing
 /// `names` as the possible values in `--help` and in the error for a wrong one.
-pub fn kinds<T>(
-    names: impl IntoIterator<Item = &'static str>,
-) -> impl clap::builder::TypedValueParser<Value = T>
+pub fn kinds<T>(names: &'static [&'static str]) -> impl clap::builder::TypedValueParser<Value = T>
 where
-    T: std::str::FromStr<Err = String> + Clone + Send + Sync + 'static,
+    T: std::str::FromStr + Clone + Send + Sync + 'static,
+    T::Err: std::fmt::Display,
 {
-    clap::builder::TypedValueParser::try_map(clap::builder::PossibleValuesParser::new(names), |s| {
-        s.parse::<T>()
-    })
+    clap::builder::TypedValueParser::try_map(
+        clap::builder::PossibleValuesParser::new(names),
+        |s| s.parse::<T>().map_err(|e| e.to_string()),
+    )
 }
 
 /// The command-line spelling of a library option field: `shared_weight` → `--shared-weight`.

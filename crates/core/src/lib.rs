@@ -14,6 +14,7 @@ pub mod fastmath;
 pub mod filter;
 mod image;
 pub mod limits;
+mod named;
 mod response;
 mod stack;
 pub mod stats;

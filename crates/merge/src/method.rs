@@ -8,8 +8,6 @@ use crate::error::Result;
 use crate::noise::{merge_noise_optimal, NoiseMergeParams, NoiseModel};
 use crate::robertson::{merge_robertson_masked, RobertsonMergeParams};
 use hdrkit_core::{ExposureStack, Image, Radiance, Response, Weight};
-use std::fmt;
-use std::str::FromStr;
 
 /// A merge method with its parameters.
 #[derive(Clone, Debug, PartialEq)]
@@ -60,41 +58,11 @@ pub enum MergeKind {
     Robertson,
 }
 
-impl MergeKind {
-    /// Every kind.
-    pub const ALL: [MergeKind; 3] = [
-        MergeKind::NoiseOptimal,
-        MergeKind::Debevec,
-        MergeKind::Robertson,
-    ];
-
-    /// The name, as [`MergeMethod::name`].
-    pub fn name(self) -> &'static str {
-        match self {
-            MergeKind::NoiseOptimal => "noise-optimal",
-            MergeKind::Debevec => "debevec",
-            MergeKind::Robertson => "robertson",
-        }
-    }
-}
-
-impl fmt::Display for MergeKind {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for MergeKind {
-    type Err = String;
-
-    /// A name of [`MergeKind::name`], in any case.
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
-        MergeKind::ALL
-            .into_iter()
-            .find(|k| k.name().eq_ignore_ascii_case(s.trim()))
-            .ok_or_else(|| format!("unknown merge '{s}' (noise-optimal, debevec, robertson)"))
-    }
-}
+hdrkit_core::named_enum!(MergeKind, "merge", {
+    NoiseOptimal => "noise-optimal",
+    Debevec => "debevec",
+    Robertson => "robertson",
+});
 
 /// A merge as a user asks for it: the kind and the options given (`None`/`false`: not given).
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -253,7 +221,7 @@ mod tests {
                 "{e}"
             );
         }
-        for k in MergeKind::ALL {
+        for &k in MergeKind::ALL {
             assert_eq!(k.to_string().parse::<MergeKind>(), Ok(k));
         }
     }

@@ -32,7 +32,7 @@ pub struct Args {
     /// 2003: alternating irradiance and response estimates over every pixel; any bit depth) or
     /// mitsunaga (Mitsunaga & Nayar 1999: polynomial inverse response, order selected from the
     /// data).
-    #[arg(long, value_parser = crate::common::kinds::<MethodKind>(MethodKind::ALL.map(MethodKind::name)))]
+    #[arg(long, value_parser = crate::common::kinds::<MethodKind>(MethodKind::NAMES))]
     pub method: Option<MethodKind>,
     #[command(flatten)]
     pub calib: CalibArgs,
@@ -114,7 +114,7 @@ pub struct CalibArgs {
     /// (single pixels on OpenCV's grid), percentile (the codes at percentiles of each exposure's
     /// histogram: registration-free; Mitsunaga's default) or histogram (Grossberg-Nayar
     /// quantiles).
-    #[arg(long, value_parser = crate::common::kinds::<SamplingKind>(SamplingKind::ALL.map(SamplingKind::name)))]
+    #[arg(long, value_parser = crate::common::kinds::<SamplingKind>(SamplingKind::NAMES))]
     pub sampling: Option<SamplingKind>,
     /// Patch half-width r for patch sampling (default 1: 3×3 patches).
     #[arg(long, value_name = "R")]

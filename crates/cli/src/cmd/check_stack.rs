@@ -22,7 +22,7 @@ use std::path::PathBuf;
 #[derive(ClapArgs, Debug)]
 pub struct Args {
     /// Merge method under test: noise-optimal (the default), debevec or robertson.
-    #[arg(long, default_value = "noise-optimal", value_parser = crate::common::kinds::<MergeKind>(MergeKind::ALL.map(MergeKind::name)))]
+    #[arg(long, default_value = "noise-optimal", value_parser = crate::common::kinds::<MergeKind>(MergeKind::NAMES))]
     pub merge: MergeKind,
     /// Use this response instead of calibrating on each sub-stack.
     #[arg(long, value_name = "CSV")]

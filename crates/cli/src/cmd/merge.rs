@@ -31,7 +31,7 @@ pub struct Args {
     /// exposure fusion: no response, no times, no radiance; a display-ready picture blended from
     /// the best-exposed, most contrasted, most saturated parts of each frame, the paper's weights
     /// 1/1/1 — OpenCV's exposure weight defaults to 0; output .png/.tif or a float file).
-    #[arg(long, default_value = "noise-optimal", value_parser = crate::common::kinds::<Method>(Method::NAMES))]
+    #[arg(long, default_value = "noise-optimal", value_parser = crate::common::kinds::<Method>(&Method::NAMES))]
     pub method: Method,
     /// Inverse response CSV (hdrkit's `code,r,g,b` or OpenCV's headerless B,G,R table).
     #[arg(long, value_name = "CSV")]
