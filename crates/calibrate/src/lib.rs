@@ -7,6 +7,7 @@
 //! Pipeline position: I/O → **calibrate** → merge → tone map → evaluate. The output is a
 //! [`hdrkit_core::Response`] that the merge stage turns into lookup tables.
 #![deny(missing_docs)]
+#![forbid(unsafe_code)]
 
 pub mod auto;
 pub mod debevec;

@@ -1,6 +1,7 @@
 //! `hdrkit`: the command-line face of the hdrkit library. Each subcommand is a thin layer over
 //! library calls: parse options, load, call, write atomically, report (human text on stderr,
 //! `--json` summary on stdout).
+#![forbid(unsafe_code)]
 
 mod cmd;
 mod common;

@@ -7,6 +7,7 @@
 //! - [`Response`]: an inverse camera response f⁻¹ (code → linear relative exposure) per channel.
 //! - [`Weight`]: the certainty weight of a code value used by calibration and merging.
 #![deny(missing_docs)]
+#![forbid(unsafe_code)]
 
 mod codes;
 mod error;

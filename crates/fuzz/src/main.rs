@@ -1,6 +1,7 @@
 //! `cargo run --release -p hdrkit-fuzz -- [--target NAME|all] [--execs N] [--seed S] [--json]`:
 //! fuzzes hdrkit's parsers and prints, per target, the executions, crashes, hangs, speed, the
 //! slowest execution and the number of distinct error messages. Exits 1 on any crash.
+#![forbid(unsafe_code)]
 
 use std::process::ExitCode;
 use std::time::Duration;

@@ -24,6 +24,7 @@
 //! # Ok::<(), hdrkit_io::IoError>(())
 //! ```
 #![deny(missing_docs)]
+#![forbid(unsafe_code)]
 
 mod atomic;
 mod codes;

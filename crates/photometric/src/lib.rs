@@ -15,6 +15,7 @@
 //! - [`sensor`]: virtual log and mantissa/exponent sensors on top of hdrkit-simulate, and a
 //!   chart of known luminance, for synthetic ground truth.
 #![warn(missing_docs)]
+#![forbid(unsafe_code)]
 
 pub mod absolute;
 pub mod calibration;

@@ -23,6 +23,7 @@
 //! assert_eq!(truth.levels(), 256);
 //! ```
 #![deny(missing_docs)]
+#![forbid(unsafe_code)]
 
 mod bracket;
 mod camera;

@@ -35,6 +35,7 @@
 //! assert!(log.start_spread().iter().all(|&d| d == 0.0));
 //! ```
 #![warn(missing_docs)]
+#![forbid(unsafe_code)]
 
 pub mod capture;
 mod error;

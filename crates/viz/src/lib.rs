@@ -41,6 +41,7 @@
 //! assert_eq!(&png[1..4], b"PNG");
 //! ```
 #![deny(missing_docs)]
+#![forbid(unsafe_code)]
 
 mod colormap;
 mod contact;

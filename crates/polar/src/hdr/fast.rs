@@ -557,7 +557,9 @@ fn put(u: &Unit, x: usize, inv_t0: f32, o: &mut RowOut, acc: &mut Acc) {
 /// into an FMA by itself), so the same bits as the baseline and the reference.
 ///
 /// # Safety
-/// The CPU must support AVX2 ([`avx2`]).
+/// The CPU must support AVX2 ([`avx2`]). That is the only obligation: the body is the safe
+/// [`row`] (bounds-checked slices, no raw pointers, no intrinsics); `unsafe` is there only
+/// because executing AVX2 instructions on a CPU without them is undefined behaviour.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[allow(unsafe_code)]
@@ -689,7 +691,9 @@ fn run_mosaic<T: Copy + Into<u32> + Sync>(
                 let mut o = RowOut { r, d, a, wt, v, fl };
                 #[cfg(target_arch = "x86_64")]
                 if wide {
-                    // SAFETY: `avx2()` checked that this CPU has AVX2.
+                    // SAFETY: `wide` is `avx2()`, which returned true only after
+                    // `is_x86_feature_detected!("avx2")` did, so this CPU executes the AVX2
+                    // instructions `row_avx2` is compiled with; its body is the safe `row`.
                     #[allow(unsafe_code)]
                     return unsafe { row_avx2(kernel, &cls, m, y, b, inv_t0, &mut o) };
                 }
