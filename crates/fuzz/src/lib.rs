@@ -16,7 +16,7 @@
 //! assert_eq!(report.crash_count, 0);
 //! ```
 
-#![warn(missing_docs)]
+#![deny(missing_docs)]
 #![forbid(unsafe_code)]
 
 pub mod mutate;

@@ -14,7 +14,7 @@
 //! - [`report`]: Figures 4–5 as PNG plots and Table 1 as Markdown.
 //! - [`sensor`]: virtual log and mantissa/exponent sensors on top of hdrkit-simulate, and a
 //!   chart of known luminance, for synthetic ground truth.
-#![warn(missing_docs)]
+#![deny(missing_docs)]
 #![forbid(unsafe_code)]
 
 pub mod absolute;

@@ -19,7 +19,7 @@
 //! - [`motion`]: exposure-aware motion estimation and compensation of one frame to a reference.
 //! - [`temporal`]: HDR frames from a sequence cycling through N exposures, in memory
 //!   ([`temporal_hdr`]) or streamed ([`TemporalStream`]).
-#![warn(missing_docs)]
+#![deny(missing_docs)]
 #![forbid(unsafe_code)]
 
 pub mod classify;

@@ -34,7 +34,7 @@
 //! let log = capture(&mut rig, &config).unwrap();
 //! assert!(log.start_spread().iter().all(|&d| d == 0.0));
 //! ```
-#![warn(missing_docs)]
+#![deny(missing_docs)]
 #![forbid(unsafe_code)]
 
 pub mod capture;
