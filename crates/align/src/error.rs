@@ -3,6 +3,7 @@ use thiserror::Error;
 
 /// Errors of alignment and deghosting. Configuration is validated into these, never asserted.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum AlignError {
     /// A shared type could not be built or resampled (stack, image, response).
     #[error(transparent)]

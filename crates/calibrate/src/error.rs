@@ -2,6 +2,7 @@ use thiserror::Error;
 
 /// Errors of response recovery.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum CalibrateError {
     /// The stack or response violates a shared-type invariant.
     #[error(transparent)]

@@ -2,6 +2,7 @@ use thiserror::Error;
 
 /// Errors raised when hdrkit's shared types are built from inconsistent parts.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum CoreError {
     /// Pixel buffer length does not match width × height × channels.
     #[error("pixel buffer holds {got} values, but {width}x{height}x{channels} needs {expected}")]

@@ -2,6 +2,7 @@ use thiserror::Error;
 
 /// Errors of evaluation.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum EvaluateError {
     /// Inconsistent images, responses or parameters.
     #[error(transparent)]

@@ -4,6 +4,7 @@ use thiserror::Error;
 
 /// Errors of hdrkit's image and exposure-list I/O. Every variant names the file and the problem.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum IoError {
     /// The file could not be opened, read, written or renamed.
     #[error("{}: {source}", path.display())]

@@ -2,6 +2,7 @@ use thiserror::Error;
 
 /// Why a metric could not be computed.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum MetricsError {
     /// Reference and test differ in width, height or channel count.
     #[error(

@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 /// What can go wrong in photometric calibration. Messages name the file, line or patch concerned.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum PhotometricError {
     /// A parameter outside its domain (an exposure of 0, an unknown encoding name …).
     #[error("{0}")]

@@ -2,6 +2,7 @@
 
 /// What can go wrong with polarization data.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum PolarError {
     /// The four angle planes differ in size, channels or depth.
     #[error("angle planes differ: {0}")]

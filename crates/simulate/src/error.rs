@@ -3,6 +3,7 @@ use thiserror::Error;
 
 /// Errors of the virtual camera and the scene generator.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum SimError {
     /// A camera, curve or bracketing parameter outside its valid range.
     #[error("invalid parameter: {0}")]

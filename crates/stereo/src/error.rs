@@ -2,6 +2,7 @@ use thiserror::Error;
 
 /// Errors of the stereo HDR pipeline.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum StereoError {
     /// Inconsistent images, responses or parameters in the shared types.
     #[error(transparent)]

@@ -45,6 +45,7 @@ impl Default for ClaheParams {
 
 /// Why a CLAHE call was refused.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum ClaheError {
     /// The buffer length does not match `width × height × channels`, or the image is empty.
     #[error("CLAHE needs a non-empty {width}x{height}x{channels} image ({expected} values), got {got} values")]

@@ -5,6 +5,7 @@ use thiserror::Error;
 
 /// Errors of raw video storage and capture.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum VideoError {
     /// An operating-system I/O error on a file.
     #[error("{path}: {source}")]

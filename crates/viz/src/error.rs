@@ -2,6 +2,7 @@ use thiserror::Error;
 
 /// Errors of the plotting functions.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum VizError {
     /// A size, range or input that cannot be plotted.
     #[error("invalid plot parameter: {0}")]
