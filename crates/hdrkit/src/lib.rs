@@ -1,22 +1,25 @@
 //! **hdrkit**: calibrated high-dynamic-range imaging, from the codes a camera records to radiance
 //! maps and back to pictures.
 //!
-//! This crate gathers the pipeline's stages, each its own crate:
+//! This crate gathers the pipeline's stages, each its own crate, re-exported as a module
+//! (the radiometric benchmark `hdrkit-fidelity` is a tool, not a stage, and is left out):
 //!
 //! | stage | module | what it does |
 //! |---|---|---|
-//! | shared types | [`core`] | `Image`, `Radiance`, `CodeImage`, `ExposureStack`, `Response`, `Weight` |
-//! | I/O | [`io`] | PNG/TIFF/JPEG codes + EXIF, Radiance `.hdr`, OpenEXR, PFM, float TIFF, exposure lists, response CSV |
-//! | calibrate | [`calibrate`] | Debevec–Malik response recovery, sample selection |
-//! | merge | [`merge`] | Debevec, Robertson and noise-optimal merges, fused passes with lookup tables |
+//! | shared types | [`core`] | `Image`, `Radiance`, `CodeImage`, `ExposureStack`, `Response`, `Weight`, filters, statistics |
+//! | I/O | [`io`] | PNG/TIFF/JPEG codes + EXIF, Radiance `.hdr`, OpenEXR, PFM, float TIFF, exposure lists, response CSV, atomic writes |
+//! | calibrate | [`calibrate`] | Debevec–Malik, Robertson and Mitsunaga–Nayar response recovery behind one entry ([`calibrate::calibrate`]), the automatic choice by held-out prediction ([`calibrate::calibrate_auto`]), sample selection, physical validity |
+//! | merge | [`merge`] | noise-optimal (the default), Debevec and Robertson merges behind one entry ([`merge::merge`]), fused passes with lookup tables; Mertens exposure fusion |
 //! | align | [`align`] | median-threshold-bitmap alignment, ghost masks |
-//! | tone map | [`tonemap`] | Reinhard 2002, min–max gamma, sRGB encoding |
+//! | tone map | [`tonemap`] | nine operators — Reinhard 2002 global and local, Reinhard–Devlin 2005, Drago 2003, Mantiuk 2006, the retina model, CLAHE, plain exposure, min–max gamma — and sRGB/gamma encoding |
 //! | evaluate | [`evaluate`] | re-exposure, leave-one-out exposure prediction |
 //! | photometric | [`photometric`] | sensor encodings, ND/mixed exposures, absolute cd/m² scale, log/linear/gamma fits, calibration files |
-//! | polarization | [`polar`] | mosaics, Stokes/DoP/AoP, equivalent exposures, single-shot HDR |
-//! | metrics | [`metrics`] | PSNR, SSIM, MS-SSIM, PU21, HDR errors, display models, dynamic range |
+//! | polarization | [`polar`] | mosaics, Stokes/DoP/AoP, equivalent exposures, single-shot HDR, simulated mosaics |
+//! | stereo HDR video | [`stereo`] | spatial mode (exposure-aware disparity, region classes, propagation into clipped regions, over-segmentation, hat-weighted merge), temporal mode (motion-compensated exposure cycles), the exposure-pair study |
+//! | video | [`video`] | layered stereo scene with known depth, synchronised capture from virtual cameras, frame sequences, raw radiance video, ffmpeg previews |
+//! | metrics | [`metrics`] | PSNR, SSIM, MS-SSIM, PU21, HDR errors, display models, dynamic range, ColorVideoVDP |
 //! | virtual camera | [`simulate`] | scenes with known radiance, response curves, noise, quantisation |
-//! | pictures | [`viz`] | response-curve plots |
+//! | pictures | [`viz`] | response-curve and line plots, false-colour luminance maps, radiance histograms, contact sheets, heat maps |
 //!
 //! The whole pipeline on a virtual camera (no files needed):
 //!
@@ -52,5 +55,7 @@ pub use hdrkit_metrics as metrics;
 pub use hdrkit_photometric as photometric;
 pub use hdrkit_polar as polar;
 pub use hdrkit_simulate as simulate;
+pub use hdrkit_stereo as stereo;
 pub use hdrkit_tonemap as tonemap;
+pub use hdrkit_video as video;
 pub use hdrkit_viz as viz;
