@@ -448,7 +448,8 @@ fn shape(legendre: &[Vec<f64>], range: [f64; 2]) -> Shape {
 }
 
 /// Curvature below this fraction of a parabola's rising over the same range counts as none
-/// (see [`Shape`]).
+/// when the order selection judges how camera-like a fit's curves are (straight, one bend, or
+/// bending back and forth).
 pub const FLAT: f64 = 0.01;
 
 /// Sign changes of the second difference of `v` (equally spaced samples), ignoring curvature

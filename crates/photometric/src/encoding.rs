@@ -18,7 +18,7 @@
 //! IEEE float without the hidden bit), and `:m12e4` selects the other order.
 //!
 //! A logarithmic sensor's codes are **not** linearised here: codes stay codes and a response
-//! (Robertson) or a parametric fit ([`crate::fit`]) maps them to luminance. Codes below the
+//! (Robertson) or a parametric fit ([`crate::fit()`]) maps them to luminance. Codes below the
 //! sensor's `min_code` (seed §4.2: an A/D offset makes the lower third of the HDRC's 10-bit range
 //! unusable) are marked invalid.
 

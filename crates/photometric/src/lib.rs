@@ -9,7 +9,7 @@
 //!   ([`hdrkit_calibrate::calibrate_robertson`]), whose memory is linear in the code levels.
 //! - [`absolute`]: patches of measured luminance, the scale minimising the relative error, errors
 //!   inside and outside the calibrated range (seed §3.3, §4.3).
-//! - [`fit`]: parametric responses fitted to codes vs luminance, inverted to extrapolate (§4.4).
+//! - [`mod@fit`]: parametric responses fitted to codes vs luminance, inverted to extrapolate (§4.4).
 //! - [`calibration`]: the calibration file (response or fit, scale, metadata) and applying it.
 //! - [`report`]: Figures 4–5 as PNG plots and Table 1 as Markdown.
 //! - [`sensor`]: virtual log and mantissa/exponent sensors on top of hdrkit-simulate, and a
