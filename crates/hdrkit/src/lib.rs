@@ -21,6 +21,14 @@
 //! | virtual camera | [`simulate`] | scenes with known radiance, response curves, noise, quantisation |
 //! | pictures | [`viz`] | response-curve and line plots, false-colour luminance maps, radiance histograms, contact sheets, heat maps |
 //!
+//! Runnable examples, each a few seconds at most in release, are in `crates/hdrkit/examples/`:
+//! `01_calibrate_merge` (response recovery and merge against a virtual camera's truth),
+//! `02_tonemap` (the nine operators, PNGs into a temporary folder or the one given),
+//! `03_polar` (a simulated polarization mosaic: Stokes, DoP, AoP, single-shot HDR),
+//! `04_photometric` (a log fit on a virtual HDR sensor's chart) and `05_stereo` (a virtual
+//! stereo pair through the spatial mode); run one with
+//! `cargo run --release -p hdrkit --example 01_calibrate_merge`.
+//!
 //! The whole pipeline on a virtual camera (no files needed):
 //!
 //! ```
