@@ -481,10 +481,9 @@ where
     T: std::str::FromStr + Clone + Send + Sync + 'static,
     T::Err: std::fmt::Display,
 {
-    clap::builder::TypedValueParser::try_map(
-        clap::builder::PossibleValuesParser::new(names),
-        |s| s.parse::<T>().map_err(|e| e.to_string()),
-    )
+    clap::builder::TypedValueParser::try_map(clap::builder::PossibleValuesParser::new(names), |s| {
+        s.parse::<T>().map_err(|e| e.to_string())
+    })
 }
 
 /// The command-line spelling of a library option field: `shared_weight` → `--shared-weight`.

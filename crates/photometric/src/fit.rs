@@ -29,25 +29,15 @@ pub enum Model {
     Gamma,
 }
 
+hdrkit_core::named_enum!(Model, "model", { Log => "log", Linear => "linear", Gamma => "gamma" });
+
 impl Model {
-    /// Parses `log`, `linear` or `gamma`.
+    /// Parses `log` (or `log10`), `linear` or `gamma`, any case.
     pub fn parse(s: &str) -> Result<Model> {
-        match s.trim().to_ascii_lowercase().as_str() {
-            "log" | "log10" => Ok(Model::Log),
-            "linear" => Ok(Model::Linear),
-            "gamma" => Ok(Model::Gamma),
-            _ => Err(PhotometricError::Parameter(format!(
-                "unknown model '{s}' (expected log, linear or gamma)"
-            ))),
+        if s.trim().eq_ignore_ascii_case("log10") {
+            return Ok(Model::Log);
         }
-    }
-    /// The name [`Model::parse`] reads.
-    pub fn name(&self) -> &'static str {
-        match self {
-            Model::Log => "log",
-            Model::Linear => "linear",
-            Model::Gamma => "gamma",
-        }
+        s.parse().map_err(PhotometricError::Parameter)
     }
     /// Number of fitted parameters.
     pub fn parameters(&self) -> usize {

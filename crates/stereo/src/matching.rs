@@ -43,6 +43,8 @@ pub enum Cost {
     Ncc,
 }
 
+hdrkit_core::named_enum!(Cost, "matching cost", { Sad => "sad", Ncc => "ncc" });
+
 /// The winning offset of one region.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Match {

@@ -20,6 +20,8 @@ pub enum ColourMap {
     Turbo,
 }
 
+hdrkit_core::named_enum!(ColourMap, "colour map", { Viridis => "viridis", Turbo => "turbo" });
+
 /// Viridis at 0, 0.1, …, 1.
 const VIRIDIS: [Rgb; 11] = [
     [0x44, 0x01, 0x54],
@@ -60,14 +62,6 @@ impl ColourMap {
         match self {
             ColourMap::Viridis => &VIRIDIS,
             ColourMap::Turbo => &TURBO,
-        }
-    }
-
-    /// Lower-case name (`"viridis"`, `"turbo"`).
-    pub fn name(&self) -> &'static str {
-        match self {
-            ColourMap::Viridis => "viridis",
-            ColourMap::Turbo => "turbo",
         }
     }
 

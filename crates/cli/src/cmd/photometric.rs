@@ -3,7 +3,7 @@
 use crate::cmd::calibrate::{calibrate, CalibArgs};
 use crate::common::{parse_f64_pair, say, Ctx, Format, Outputs, StackArgs};
 use anyhow::{Context, Result};
-use clap::{Args as ClapArgs, Subcommand, ValueEnum};
+use clap::{Args as ClapArgs, Subcommand};
 use hdrkit_core::Radiance;
 use hdrkit_photometric as ph;
 use ph::calibration::Calibration;
@@ -58,33 +58,13 @@ pub enum What {
     Decode(DecodeArgs),
 }
 
-/// Parametric models.
-#[derive(Clone, Copy, Debug, PartialEq, ValueEnum)]
-pub enum ModelArg {
-    /// code = a·log10(luminance) + b (logarithmic sensors).
-    Log,
-    /// code = a·luminance + b (linear or decoded sensors).
-    Linear,
-    /// code = a·luminance^g + b.
-    Gamma,
-}
-
-impl ModelArg {
-    fn model(self) -> Model {
-        match self {
-            ModelArg::Log => Model::Log,
-            ModelArg::Linear => Model::Linear,
-            ModelArg::Gamma => Model::Gamma,
-        }
-    }
-}
-
 /// `hdrkit photometric fit`.
 #[derive(ClapArgs, Debug)]
 pub struct FitArgs {
-    /// The model, fitted by least squares in code.
-    #[arg(long, value_enum)]
-    pub model: ModelArg,
+    /// The model, fitted by least squares in code: log (code = a·log10(luminance) + b, logarithmic
+    /// sensors), linear (code = a·luminance + b) or gamma (code = a·luminance^g + b).
+    #[arg(long, value_parser = crate::common::kinds::<Model>(Model::NAMES))]
+    pub model: Model,
     /// Points CSV with the header `code,luminance` (luminance in cd/m², > 0).
     #[arg(long, value_name = "CSV")]
     pub points: PathBuf,
@@ -116,8 +96,8 @@ pub struct CalibrateArgs {
     #[arg(long, value_name = "NAME")]
     pub encoding: Option<String>,
     /// Fit this model to the patches' codes (with --codes) instead of scaling decoded values.
-    #[arg(long, value_enum)]
-    pub model: Option<ModelArg>,
+    #[arg(long, value_parser = crate::common::kinds::<Model>(Model::NAMES))]
+    pub model: Option<Model>,
     /// Inverse response CSV for a stack (skips the Robertson recovery).
     #[arg(long, value_name = "CSV")]
     pub response: Option<PathBuf>,
@@ -206,7 +186,7 @@ fn fit(ctx: &Ctx, a: FitArgs) -> Result<()> {
     a.reports
         .outputs(Outputs::new().with_opt(a.output.as_ref(), Format::Any))
         .check(std::slice::from_ref(&a.points))?;
-    let model = a.model.model();
+    let model = a.model;
     let encoding = match &a.encoding {
         Some(e) => Encoding::parse(e)?,
         None if model == Model::Log => Encoding::parse("log10")?,
@@ -419,8 +399,7 @@ fn calibrate_cmd(ctx: &Ctx, a: CalibrateArgs) -> Result<()> {
         }
     };
     let enc = encoding.unwrap_or(Encoding::Linear { bits: 16 });
-    let (cal, summary, rows, scale) = if let Some(m) = a.model {
-        let model = m.model();
+    let (cal, summary, rows, scale) = if let Some(model) = a.model {
         let range = a.range;
         let inside = |l: f64| range.is_none_or(|(lo, hi)| l >= lo && l <= hi);
         let points: Vec<ph::Point> = patches

@@ -2,7 +2,7 @@
 
 use crate::common::{parse_f64_pair, read_any_image, read_radiance, say, Ctx, Format, Outputs};
 use anyhow::Result;
-use clap::{Args as ClapArgs, Subcommand, ValueEnum};
+use clap::{Args as ClapArgs, Subcommand};
 use hdrkit_core::{CodeImage, Radiance};
 use hdrkit_viz as viz;
 use serde_json::json;
@@ -35,15 +35,6 @@ pub enum What {
     ContactSheet(ContactArgs),
 }
 
-/// Colour maps.
-#[derive(Clone, Copy, Debug, ValueEnum)]
-pub enum Map {
-    /// Perceptually uniform, lightness rising (the default).
-    Viridis,
-    /// Blue to red rainbow-like (as the polarization seed's Fig. 9).
-    Turbo,
-}
-
 /// The radiance map a picture is drawn from, and where it goes.
 #[derive(ClapArgs, Debug)]
 pub struct MapIo {
@@ -72,9 +63,10 @@ impl MapIo {
 /// `picture false-colour`.
 #[derive(ClapArgs, Debug)]
 pub struct FalseColourArgs {
-    /// Colour map.
-    #[arg(long, value_enum, default_value_t = Map::Viridis)]
-    pub map: Map,
+    /// Colour map: viridis (perceptually uniform, lightness rising; the default) or turbo (blue to
+    /// red, rainbow-like, as the polarization seed's Fig. 9).
+    #[arg(long, value_parser = crate::common::kinds::<viz::ColourMap>(viz::ColourMap::NAMES))]
+    pub map: Option<viz::ColourMap>,
     /// Luminance range LOW,HIGH (default: the 0.1 and 99.9 percentiles).
     #[arg(long, value_name = "LOW,HIGH", value_parser = parse_f64_pair)]
     pub range: Option<(f64, f64)>,
@@ -176,11 +168,9 @@ fn false_colour(ctx: &Ctx, a: FalseColourArgs) -> Result<()> {
         }
     }
     let img = a.io.read()?;
+    let defaults = viz::FalseColourOptions::default();
     let opts = viz::FalseColourOptions {
-        map: match a.map {
-            Map::Viridis => viz::ColourMap::Viridis,
-            Map::Turbo => viz::ColourMap::Turbo,
-        },
+        map: a.map.unwrap_or(defaults.map),
         range: a.range,
         unit: a.unit.clone(),
         ticks: if a.stops {
@@ -190,7 +180,7 @@ fn false_colour(ctx: &Ctx, a: FalseColourArgs) -> Result<()> {
         },
         contour_stops: a.contours,
         title: a.io.title.clone(),
-        ..Default::default()
+        ..defaults
     };
     let (pic, layout) = viz::false_colour_with_layout(&img, &opts)?;
     write_png(&a.io.output, &pic)?;
@@ -200,7 +190,7 @@ fn false_colour(ctx: &Ctx, a: FalseColourArgs) -> Result<()> {
         "output": a.io.output,
         "range": [layout.range.0, layout.range.1],
         "invalid_pixels": layout.invalid_pixels,
-        "map": format!("{:?}", a.map).to_lowercase(),
+        "map": opts.map.name(),
     }));
     Ok(())
 }

@@ -49,30 +49,6 @@ pub enum What {
     GroundTruth(TruthArgs),
 }
 
-/// Bayer patterns, named by the colours at (0,0), (0,1), (1,0), (1,1).
-#[derive(Clone, Copy, Debug, ValueEnum)]
-pub enum Pattern {
-    /// Red first (OpenCV's BayerBG; IMX250MYR angle planes).
-    Rggb,
-    /// Blue first (OpenCV's BayerRG).
-    Bggr,
-    /// OpenCV's BayerGB.
-    Grbg,
-    /// OpenCV's BayerGR.
-    Gbrg,
-}
-
-impl Pattern {
-    fn bayer(self) -> pol::BayerPattern {
-        match self {
-            Pattern::Rggb => pol::BayerPattern::Rggb,
-            Pattern::Bggr => pol::BayerPattern::Bggr,
-            Pattern::Grbg => pol::BayerPattern::Grbg,
-            Pattern::Gbrg => pol::BayerPattern::Gbrg,
-        }
-    }
-}
-
 /// Where the polarization data comes from.
 #[derive(ClapArgs, Debug)]
 pub struct PolarInput {
@@ -101,9 +77,11 @@ pub struct MosaicArgs {
     /// Two-byte .raw samples are big-endian.
     #[arg(long)]
     pub big_endian: bool,
-    /// Colour sensor: the Bayer pattern inside each angle plane (results are demosaiced).
-    #[arg(long, value_enum, value_name = "PATTERN")]
-    pub colour: Option<Pattern>,
+    /// Colour sensor: the Bayer pattern inside each angle plane (results are demosaiced),
+    /// named by the colours at (0,0), (0,1), (1,0), (1,1): rggb (OpenCV's BayerBG; IMX250MYR
+    /// angle planes), bggr, grbg, gbrg; or OpenCV's name as cv:BG, cv:GB, cv:RG, cv:GR.
+    #[arg(long, value_name = "PATTERN")]
+    pub colour: Option<pol::BayerPattern>,
 }
 
 impl PolarInput {
@@ -160,7 +138,7 @@ impl PolarInput {
         }
         let codes = self.codes()?;
         let planes = match self.fmt.colour {
-            Some(p) => pol::demosaic_angle_bayer(&codes, p.bayer())?,
+            Some(p) => pol::demosaic_angle_bayer(&codes, p)?,
             None => pol::codes_to_radiance(&codes, None)?,
         };
         Ok((planes, codes.bits()))
@@ -633,7 +611,7 @@ fn hdr(ctx: &Ctx, a: HdrArgs) -> Result<()> {
     // Colour sensors: the HDR is reconstructed on each angle plane's Bayer sites, then the
     // radiance (linear, where demosaicing belongs) is demosaiced.
     let radiance = match a.input.fmt.colour {
-        Some(p) => pol::demosaic_bayer_radiance(&res.radiance, p.bayer())?,
+        Some(p) => pol::demosaic_bayer_radiance(&res.radiance, p)?,
         None => res.radiance.clone(),
     };
     hdrkit_io::write_radiance(&a.output, &radiance)?;
@@ -838,7 +816,7 @@ fn ground_truth(ctx: &Ctx, a: TruthArgs) -> Result<()> {
     let truth = pol::ground_truth(&frames, &response, &pol::TruthParams::default())?;
     let colour = |img: &Radiance| -> Result<Radiance> {
         Ok(match a.fmt.colour {
-            Some(p) => pol::demosaic_bayer_radiance(img, p.bayer())?,
+            Some(p) => pol::demosaic_bayer_radiance(img, p)?,
             None => img.clone(),
         })
     };

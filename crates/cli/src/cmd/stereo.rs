@@ -142,15 +142,6 @@ pub struct StereoIo {
     pub overwrite: bool,
 }
 
-/// Matching cost.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum CostArg {
-    /// Sum of absolute differences on re-exposed images (the seed's choice).
-    Sad,
-    /// Normalised cross-correlation (intensity invariant, slower).
-    Ncc,
-}
-
 /// `stereo spatial`.
 #[derive(ClapArgs, Debug)]
 pub struct SpatialArgs {
@@ -161,9 +152,10 @@ pub struct SpatialArgs {
     /// --cell and --cost are refused with it.
     #[arg(long, conflicts_with_all = ["grid", "cell", "cost"])]
     pub naive: bool,
-    /// Matching cost.
-    #[arg(long, value_enum, default_value = "sad")]
-    pub cost: CostArg,
+    /// Matching cost: sad (sum of absolute differences on re-exposed images, the seed's choice
+    /// and the default) or ncc (normalised cross-correlation: intensity invariant, slower).
+    #[arg(long, value_parser = crate::common::kinds::<Cost>(Cost::NAMES))]
+    pub cost: Option<Cost>,
     /// Square blocks of this size instead of the over-segmentation.
     #[arg(long, value_name = "PIXELS", conflicts_with = "cell", value_parser = clap::builder::TypedValueParser::map(clap::value_parser!(u32).range(1..=4096), |v| v as usize))]
     pub grid: Option<usize>,
@@ -405,10 +397,9 @@ fn spatial(ctx: &Ctx, a: SpatialArgs) -> Result<()> {
     } else {
         SpatialParams::default()
     };
-    params.cost = match a.cost {
-        CostArg::Sad => Cost::Sad,
-        CostArg::Ncc => Cost::Ncc,
-    };
+    if let Some(cost) = a.cost {
+        params.cost = cost;
+    }
     if let Some(block) = a.grid {
         params.segmentation = Segmentation::Grid { block };
     }
