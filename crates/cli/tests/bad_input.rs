@@ -463,6 +463,23 @@ fn options_outside_their_documented_range_are_refused() {
                 ],
                 &["--naive", "--cell"],
             ),
+            (
+                vec![
+                    "tonemap",
+                    "--operator",
+                    "reinhard",
+                    "--phi",
+                    "4",
+                    &map,
+                    "-o",
+                    "t.png",
+                ],
+                &["--phi", "reinhard", "reinhard-local"],
+            ),
+            (
+                vec!["tonemap", "--saturation", "0.5", &map, "-o", "t.png"],
+                &["--saturation", "reinhard"],
+            ),
         ],
     );
 }

@@ -2,6 +2,10 @@
 //!
 //! Pipeline position: I/O → calibrate → merge → **tone map** → evaluate.
 //!
+//! The stage's entry is [`tonemap`]: an [`Operator`] (chosen by [`OperatorKind`], its options
+//! laid over the paper's defaults by [`ToneOptions::resolve`]) applied to a radiance map, then
+//! [`Tonemapped::encode`] for the picture. Each operator's own function stays public.
+//!
 //! Operators return *display-linear* values (0..1 where 1 is the display's white) as a
 //! [`Radiance`](hdrkit_core::Radiance); [`encode_u8`] applies the display encoding (sRGB or a
 //! power gamma) and quantises to 8 bits.
@@ -15,6 +19,7 @@ mod encode;
 mod exposure;
 mod gamma;
 mod mantiuk;
+mod operator;
 mod params;
 mod reinhard;
 mod reinhard_local;
@@ -31,6 +36,10 @@ pub use retina::*;
 
 pub use encode::{encode_u16, encode_u8, Encoding};
 pub use gamma::gamma_minmax;
+pub use operator::{
+    tonemap, GammaParams, Operator, OperatorKind, Report, ToneOptions, TonemapError, Tonemapped,
+    DEFAULT_DEPTH,
+};
 pub use params::{validate_gamma, ParamError, Validate, MAX_SATURATION};
 pub use reinhard::{reinhard_global, ReinhardParams, ReinhardReport};
 
