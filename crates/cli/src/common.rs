@@ -490,3 +490,25 @@ where
 pub fn option_name(field: &str) -> String {
     format!("--{}", field.replace('_', "-"))
 }
+
+/// The tone-mapping stage's refusal worded with the command-line names.
+pub fn tonemap_error(e: hdrkit_tonemap::TonemapError) -> anyhow::Error {
+    use hdrkit_tonemap::TonemapError;
+    match e {
+        TonemapError::NotApplicable {
+            option,
+            operator,
+            applies_to,
+        } => anyhow::anyhow!(
+            "{} does not apply to --operator {operator} (only to {applies_to})",
+            option_name(option)
+        ),
+        TonemapError::Param(e) => anyhow::anyhow!(
+            "{} {} is outside its range: {}",
+            option_name(e.name),
+            e.value,
+            e.range
+        ),
+        e => e.into(),
+    }
+}

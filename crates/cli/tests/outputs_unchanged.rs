@@ -196,6 +196,23 @@ fn stereo(dir: &Path, out: &Path) {
                 "--out",
                 s(&out.join(format!("stereo_{mode}"))),
                 "--raw",
+                "--preview",
+                s(&out.join(format!("stereo_{mode}_preview"))),
+            ],
+        );
+    }
+    let video = out.join("stereo_spatial").join("left.hkrv");
+    for operator in ["exposure", "retina"] {
+        run(
+            dir,
+            &[
+                "video",
+                "preview",
+                s(&video),
+                "--operator",
+                operator,
+                "-o",
+                s(&out.join(format!("video_preview_{operator}"))),
             ],
         );
     }

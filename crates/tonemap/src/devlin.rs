@@ -354,7 +354,9 @@ pub(crate) mod tests {
         };
         let (out, _) = reinhard_devlin(&img, &p);
         assert!(out.data().windows(2).all(|w| w[1] > w[0]));
+        // The normalisation multiplies by 1/(max − min), so the top may land one ulp short of 1
+        // (it does in the release profile).
         assert_eq!(out.data()[0], 0.0);
-        assert_eq!(out.data()[49], 1.0);
+        assert!((out.data()[49] - 1.0).abs() <= f32::EPSILON, "{}", out.data()[49]);
     }
 }

@@ -24,6 +24,7 @@ mod params;
 mod reinhard;
 mod reinhard_local;
 mod retina;
+mod sequence;
 
 // Each operator module exports its own entry points and parameter types.
 pub use clahe::*;
@@ -42,6 +43,7 @@ pub use operator::{
 };
 pub use params::{validate_gamma, ParamError, Validate, MAX_SATURATION};
 pub use reinhard::{reinhard_global, ReinhardParams, ReinhardReport};
+pub use sequence::{SequenceOperator, SequenceTonemapper, SmoothedExposure, DEFAULT_ADAPT};
 
 /// Replaces each pixel's luminance `l_in` by `l_out`, keeping colour ratios (saturation 1):
 /// `C_out = C_in · l_out / l_in`. Grey images are written directly.

@@ -322,6 +322,8 @@ pub enum SyncMode {
     Lockstep,
 }
 
+hdrkit_core::named_enum!(SyncMode, "synchronisation", { Free => "free", Lockstep => "lockstep" });
+
 /// What to capture.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CaptureConfig {

@@ -50,7 +50,10 @@ pub use capture::{
     SceneKind, SyncMode, Timing, VirtualCamera,
 };
 pub use error::{Result, VideoError};
-pub use preview::{open_preview, PngSequenceWriter, PreviewSink, PreviewWriter, FFMPEG_MISSING};
+pub use preview::{
+    open_preview, rgb8, PngSequenceWriter, PreviewSink, PreviewWriter, StereoPreview,
+    FFMPEG_MISSING,
+};
 pub use rawvideo::{
     read_raw_video, FrameHeader, RawFrame, RawVideoInfo, RawVideoReader, RawVideoWriter,
 };

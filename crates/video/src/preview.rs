@@ -16,6 +16,8 @@ use std::process::{Child, ChildStdin, Command, Stdio};
 use std::thread::JoinHandle;
 
 use crate::error::{Result, VideoError};
+use hdrkit_core::Radiance;
+use hdrkit_tonemap::{encode_u8, SequenceOperator, SequenceTonemapper, Tonemapped};
 
 /// The message for a missing ffmpeg.
 pub const FFMPEG_MISSING: &str =
@@ -360,5 +362,57 @@ pub fn open_preview(
         )?))
     } else {
         Ok(Box::new(PreviewWriter::start(path, width, height, fps)?))
+    }
+}
+
+/// A tone-mapped frame as the interleaved 8-bit RGB a [`PreviewSink`] takes: encoded,
+/// quantised, and a grey frame's channel repeated three times.
+pub fn rgb8(frame: &Tonemapped) -> Vec<u8> {
+    let bytes = encode_u8(&frame.image, frame.encoding);
+    match frame.image.channels() {
+        3 => bytes,
+        c => bytes.chunks_exact(c).flat_map(|p| [p[0]; 3]).collect(),
+    }
+}
+
+/// A stereo pair's preview frames: left | right, each view exposed on its own smoothed level
+/// ([`SequenceOperator::Exposure`] with its defaults), so neither view flickers and a view
+/// brighter than the other is shown so.
+#[derive(Clone, Debug)]
+pub struct StereoPreview {
+    views: [SequenceTonemapper; 2],
+}
+
+impl Default for StereoPreview {
+    fn default() -> Self {
+        let view = || {
+            SequenceTonemapper::new(SequenceOperator::Exposure, None, None)
+                .expect("the defaults are in range")
+        };
+        StereoPreview {
+            views: [view(), view()],
+        }
+    }
+}
+
+impl StereoPreview {
+    /// The next pair (both views the same size) as one RGB8 frame twice as wide.
+    pub fn frame(&mut self, left: &Radiance, right: &Radiance) -> Result<Vec<u8>> {
+        let (w, h) = (left.width(), left.height());
+        if (right.width(), right.height()) != (w, h) {
+            return Err(VideoError::Parameter(format!(
+                "the preview's views differ in size: {w}x{h} and {}x{}",
+                right.width(),
+                right.height()
+            )));
+        }
+        let l = rgb8(&self.views[0].next(left));
+        let r = rgb8(&self.views[1].next(right));
+        let mut out = Vec::with_capacity(w * h * 6);
+        for (a, b) in l.chunks_exact(w * 3).zip(r.chunks_exact(w * 3)) {
+            out.extend_from_slice(a);
+            out.extend_from_slice(b);
+        }
+        Ok(out)
     }
 }

@@ -436,6 +436,26 @@ fn fmt_value(m: i32, k: i32) -> String {
     }
 }
 
+/// A disparity map in false colour — viridis from 0 to `max` pixels (at least 1) — as 8-bit
+/// RGB codes; pixels without a disparity (NaN: regions that keep their own data) are mid grey,
+/// which viridis does not contain.
+pub fn disparity_picture(d: &hdrkit_core::Image<f32>, max: f32) -> Result<hdrkit_core::CodeImage> {
+    let map = ColourMap::Viridis.table(256);
+    let data = d
+        .data()
+        .iter()
+        .flat_map(|&v| {
+            if v.is_finite() {
+                map[((v / max.max(1.0)).clamp(0.0, 1.0) * 255.0).round() as usize]
+            } else {
+                [128, 128, 128]
+            }
+        })
+        .collect();
+    hdrkit_core::CodeImage::from_u8(d.width(), d.height(), 3, data)
+        .map_err(|e| VizError::Parameter(e.to_string()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -58,7 +58,8 @@ pub use colormap::{cie_lightness, ColourMap};
 pub use contact::{box_resize, contact_sheet, exposure_label, ContactOptions};
 pub use error::{Result, VizError};
 pub use falsecolor::{
-    false_colour, false_colour_with_layout, BarTicks, FalseColourLayout, FalseColourOptions,
+    disparity_picture, false_colour, false_colour_with_layout, BarTicks, FalseColourLayout,
+    FalseColourOptions,
 };
 pub use heatmap::{plot_heatmap, HeatMap};
 pub use histogram::{

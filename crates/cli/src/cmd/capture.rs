@@ -20,15 +20,6 @@ pub enum Mode {
     Temporal,
 }
 
-/// Thread coordination.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum Sync {
-    /// The threads meet before every frame and start it together (Fig. 2.8(b)).
-    Lockstep,
-    /// Independent threads: the cameras drift apart (Fig. 2.8(a)).
-    Free,
-}
-
 /// Capture a stereo video from two virtual cameras, one thread per camera.
 ///
 /// The scene is a background plane and fronto-parallel layers at known disparities (a bright
@@ -58,9 +49,10 @@ pub struct Args {
     /// Frames per camera (1..=1000000: over nine hours at 30 frames/s).
     #[arg(long, default_value_t = 60, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
     pub frames: u64,
-    /// Keep the cameras in lockstep or let them run free.
-    #[arg(long, value_enum, default_value = "lockstep")]
-    pub sync: Sync,
+    /// lockstep: the threads meet before every frame and start it together (Fig. 2.8(b));
+    /// free: independent threads, the cameras drift apart (Fig. 2.8(a)).
+    #[arg(long, default_value = "lockstep", value_parser = crate::common::kinds::<SyncMode>(SyncMode::NAMES))]
+    pub sync: SyncMode,
     /// Image width.
     #[arg(long, default_value_t = 640)]
     pub width: usize,
@@ -129,10 +121,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
     let config = CaptureConfig {
         frames: a.frames,
         exposures: cycles,
-        mode: match a.sync {
-            Sync::Lockstep => SyncMode::Lockstep,
-            Sync::Free => SyncMode::Free,
-        },
+        mode: a.sync,
     };
     hdrkit_io::create_output_dir(&a.out)?;
     let views = [View::Left, View::Right];
@@ -191,7 +180,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         "command": "capture",
         "out": a.out,
         "mode": format!("{:?}", a.mode).to_lowercase(),
-        "sync": format!("{:?}", a.sync).to_lowercase(),
+        "sync": a.sync.name(),
         "frames": a.frames,
         "max_start_spread_s": max_spread,
         "last_start_spread_s": spread.last().copied().unwrap_or(0.0),

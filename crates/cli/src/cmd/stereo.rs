@@ -5,7 +5,7 @@
 use crate::common::{progress_bar, say, Ctx};
 use anyhow::{bail, Context, Result};
 use clap::{Args as ClapArgs, Subcommand, ValueEnum};
-use hdrkit_core::{CodeImage, Image, Radiance, Response};
+use hdrkit_core::{CodeImage, Radiance, Response};
 use hdrkit_stereo::spatial::{spatial_hdr, Segmentation, SpatialParams};
 use hdrkit_stereo::Cost;
 use hdrkit_video::{
@@ -347,48 +347,6 @@ fn open_camera(
     Ok(FrameSequence::new(name, paths, times, cycle)?)
 }
 
-/// A side-by-side preview frame: left | right, each metered on its own smoothed level.
-struct SideBySide {
-    meters: [crate::cmd::video::SmoothedMeter; 2],
-}
-
-impl SideBySide {
-    fn new() -> SideBySide {
-        let m = || crate::cmd::video::SmoothedMeter::new(0.9, 0.0);
-        SideBySide { meters: [m(), m()] }
-    }
-
-    fn frame(&mut self, left: &Radiance, right: &Radiance) -> Vec<u8> {
-        let (w, h) = (left.width(), left.height());
-        let l = self.meters[0].display(left);
-        let r = self.meters[1].display(right);
-        let mut out = Vec::with_capacity(w * h * 6);
-        for y in 0..h {
-            out.extend_from_slice(&l[y * w * 3..(y + 1) * w * 3]);
-            out.extend_from_slice(&r[y * w * 3..(y + 1) * w * 3]);
-        }
-        out
-    }
-}
-
-/// A disparity map in false colour (viridis, 0 … `max` pixels), as 8-bit RGB codes; pixels
-/// without a disparity (NaN: regions that keep their own data) are grey.
-fn disparity_picture(d: &Image<f32>, max: f32) -> Result<CodeImage> {
-    let map = hdrkit_viz::ColourMap::Viridis.table(256);
-    let data = d
-        .data()
-        .iter()
-        .flat_map(|&v| {
-            if v.is_finite() {
-                map[((v / max.max(1.0)).clamp(0.0, 1.0) * 255.0).round() as usize]
-            } else {
-                [128, 128, 128]
-            }
-        })
-        .collect();
-    Ok(CodeImage::from_u8(d.width(), d.height(), 3, data)?)
-}
-
 fn spatial(ctx: &Ctx, a: SpatialArgs) -> Result<()> {
     let (left, right, format) = a.io.open(None)?;
     let response = a.io.response(&format)?;
@@ -422,7 +380,7 @@ fn spatial(ctx: &Ctx, a: SpatialArgs) -> Result<()> {
     let n = left.len();
     let mut sinks = a.io.sinks(&format, n)?;
     let mut preview = a.io.preview(&format)?;
-    let mut side = SideBySide::new();
+    let mut side = hdrkit_video::StereoPreview::default();
     let disparity_dir = a.io.out.join("disparity");
     if a.disparity {
         hdrkit_io::create_output_dir(&disparity_dir)?;
@@ -444,7 +402,7 @@ fn spatial(ctx: &Ctx, a: SpatialArgs) -> Result<()> {
         sinks[0].write(&hdr.left)?;
         sinks[1].write(&hdr.right)?;
         if let Some(p) = preview.as_mut() {
-            p.write_rgb8(&side.frame(&hdr.left, &hdr.right))?;
+            p.write_rgb8(&side.frame(&hdr.left, &hdr.right)?)?;
         }
         if a.disparity {
             for (name, d) in [
@@ -456,7 +414,7 @@ fn spatial(ctx: &Ctx, a: SpatialArgs) -> Result<()> {
                 let path = stem.with_extension("png");
                 let scale = *disparity_scale
                     .get_or_insert_with(|| d.data().iter().copied().fold(1.0, f32::max));
-                hdrkit_io::write_codes(&path, &disparity_picture(d, scale)?)?;
+                hdrkit_io::write_codes(&path, &hdrkit_viz::disparity_picture(d, scale)?)?;
             }
         }
         for v in [&hdr.report.left, &hdr.report.right] {
@@ -553,7 +511,7 @@ fn temporal(ctx: &Ctx, a: TemporalArgs) -> Result<()> {
     }
     let mut sinks = a.io.sinks(&format, n)?;
     let mut preview = a.io.preview(&format)?;
-    let mut side = SideBySide::new();
+    let mut side = hdrkit_video::StereoPreview::default();
     let bar = progress_bar(ctx, n as u64, "temporal");
     let start = std::time::Instant::now();
     let mut moving = [0usize; 2];
@@ -563,7 +521,7 @@ fn temporal(ctx: &Ctx, a: TemporalArgs) -> Result<()> {
             moving[k] += f.report.moving_pixels;
         }
         if let Some(p) = preview.as_mut() {
-            p.write_rgb8(&side.frame(&pair[0].radiance, &pair[1].radiance))?;
+            p.write_rgb8(&side.frame(&pair[0].radiance, &pair[1].radiance)?)?;
         }
         bar.inc(1);
         Ok(())

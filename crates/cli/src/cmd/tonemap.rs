@@ -1,10 +1,10 @@
 //! `hdrkit tonemap`: a radiance map to an 8- or 16-bit picture.
 
-use crate::common::{kinds, option_name, read_radiance, say, Ctx, Format, Outputs};
+use crate::common::{kinds, read_radiance, say, Ctx, Format, Outputs};
 use anyhow::Result;
 use clap::Args as ClapArgs;
 use hdrkit_tonemap as tm;
-use hdrkit_tonemap::{Encoding, Operator, OperatorKind, Report, ToneOptions, TonemapError};
+use hdrkit_tonemap::{Encoding, Operator, OperatorKind, Report, ToneOptions};
 use serde_json::{json, Value};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -173,23 +173,9 @@ fn parse_tiles(s: &str) -> std::result::Result<(usize, usize), String> {
 
 /// The operator the options choose, with the library's refusals worded as options.
 fn resolve(a: &Args, kind: OperatorKind) -> Result<(Operator, Option<Encoding>)> {
-    a.options().resolve(kind).map_err(|e| match e {
-        TonemapError::NotApplicable {
-            option,
-            operator,
-            applies_to,
-        } => anyhow::anyhow!(
-            "{} does not apply to --operator {operator} (only to {applies_to})",
-            option_name(option)
-        ),
-        TonemapError::Param(e) => anyhow::anyhow!(
-            "{} {} is outside its range: {}",
-            option_name(e.name),
-            e.value,
-            e.range
-        ),
-        e => e.into(),
-    })
+    a.options()
+        .resolve(kind)
+        .map_err(crate::common::tonemap_error)
 }
 
 /// The figures the JSON report gives for each operator.

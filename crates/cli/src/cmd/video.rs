@@ -4,6 +4,7 @@ use crate::common::{read_radiance, say, Ctx};
 use anyhow::{bail, Context, Result};
 use clap::{Args as ClapArgs, Subcommand};
 use hdrkit_core::Radiance;
+use hdrkit_tonemap::{SequenceOperator, SequenceTonemapper};
 use hdrkit_video::{open_sink, RawVideoInfo, RawVideoReader};
 use serde_json::json;
 use std::fs::File;
@@ -73,26 +74,17 @@ pub struct PreviewArgs {
     /// Frames per second of the .mp4.
     #[arg(long, default_value_t = 30.0)]
     pub fps: f64,
-    /// Exposure compensation in stops, after metering.
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
-    pub ev: f32,
-    /// Tone mapping: exposure (metered, smoothed over frames) or retina (the seed's §3.7 local
-    /// retina model, per frame).
-    #[arg(long, value_enum, default_value = "exposure")]
-    pub operator: PreviewOperator,
+    /// Exposure compensation in stops, after metering (default 0; exposure only).
+    #[arg(long, allow_hyphen_values = true)]
+    pub ev: Option<f32>,
+    /// Tone mapping: exposure (metered, smoothed over frames; the default) or retina (the
+    /// seed's §3.7 local retina model, per frame).
+    #[arg(long, value_parser = crate::common::kinds::<SequenceOperator>(SequenceOperator::NAMES))]
+    pub operator: Option<SequenceOperator>,
     /// Smoothing of the metered brightness over frames: 0 meters every frame on its own
-    /// (flicker), values near 1 adapt slowly. Default 0.9.
-    #[arg(long, default_value_t = 0.9)]
-    pub adapt: f64,
-}
-
-/// Tone mapping of a preview.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum PreviewOperator {
-    /// Exposure metered on the log-average, smoothed over frames (no flicker).
-    Exposure,
-    /// The retina-inspired local operator of seed 002 §3.7 with its post-processing.
-    Retina,
+    /// (flicker), values near 1 adapt slowly. Default 0.9 (exposure only).
+    #[arg(long)]
+    pub adapt: Option<f64>,
 }
 
 pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
@@ -249,11 +241,11 @@ fn convert(ctx: &Ctx, a: ConvertArgs) -> Result<()> {
 }
 
 fn preview(ctx: &Ctx, a: PreviewArgs) -> Result<()> {
-    if !(0.0..1.0).contains(&a.adapt) {
-        bail!("--adapt {} must be in [0, 1)", a.adapt);
-    }
+    let operator = a.operator.unwrap_or_default();
+    let mut tonemapper =
+        SequenceTonemapper::new(operator, a.adapt, a.ev).map_err(crate::common::tonemap_error)?;
     let mut src = HdrSource::open(&a.input)?;
-    let mut meter = SmoothedMeter::new(a.adapt, a.ev);
+    let mut frames = 0usize;
     let mut sink = None;
     let mut size = None;
     while let Some(f) = src.next_frame()? {
@@ -262,18 +254,15 @@ fn preview(ctx: &Ctx, a: PreviewArgs) -> Result<()> {
             bail!(
                 "{}: frame {} is {}x{}, the first {}x{}",
                 a.input.display(),
-                meter.frames,
+                frames,
                 s.0,
                 s.1,
                 size.unwrap().0,
                 size.unwrap().1
             );
         }
-        let rgb = match a.operator {
-            PreviewOperator::Exposure => meter.display(&f),
-            PreviewOperator::Retina => retina_rgb8(&f),
-        };
-        meter.frames += 1;
+        let rgb = hdrkit_video::rgb8(&tonemapper.next(&f));
+        frames += 1;
         let sink = match &mut sink {
             Some(s) => s,
             None => sink.insert(hdrkit_video::open_preview(
@@ -298,66 +287,4 @@ fn preview(ctx: &Ctx, a: PreviewArgs) -> Result<()> {
         "frames": sink.frames_written(),
     }));
     Ok(())
-}
-
-/// Exposure metered on the log-average luminance, smoothed over frames so the preview does not
-/// flicker, then sRGB-encoded to 8 bits (grey frames stay grey: no per-frame contrast change).
-pub struct SmoothedMeter {
-    adapt: f64,
-    ev: f32,
-    log_level: Option<f64>,
-    frames: usize,
-}
-
-impl SmoothedMeter {
-    /// `adapt` in [0, 1): the weight of the previous level; `ev`: compensation in stops.
-    pub fn new(adapt: f64, ev: f32) -> SmoothedMeter {
-        SmoothedMeter {
-            adapt,
-            ev,
-            log_level: None,
-            frames: 0,
-        }
-    }
-
-    /// The next frame as interleaved 8-bit RGB (grey frames repeated over three channels).
-    pub fn display(&mut self, frame: &Radiance) -> Vec<u8> {
-        use hdrkit_tonemap::{encode_u8, exposure, Encoding, ExposureParams, Metering};
-        let params = ExposureParams {
-            ev: self.ev,
-            metering: Metering::LogAverage,
-            ..ExposureParams::default()
-        };
-        let (mut out, report) = exposure(frame, &params);
-        if let Some(stat) = report.statistic.filter(|s| *s > 0.0) {
-            let level = match self.log_level {
-                Some(prev) => self.adapt * prev + (1.0 - self.adapt) * stat.ln(),
-                None => stat.ln(),
-            };
-            self.log_level = Some(level);
-            // The frame was metered on its own level; re-meter it on the smoothed one.
-            let k = (stat.ln() - level).exp() as f32;
-            out.data_mut().iter_mut().for_each(|v| *v *= k);
-        }
-        rgb8(encode_u8(&out, Encoding::Srgb), out.channels())
-    }
-}
-
-/// The retina operator's output (already display-encoded) as 8-bit RGB.
-fn retina_rgb8(frame: &Radiance) -> Vec<u8> {
-    use hdrkit_tonemap::{encode_u8, retina, Encoding, RetinaParams};
-    let (out, _) = retina(frame, &RetinaParams::default());
-    rgb8(encode_u8(&out, Encoding::Linear), out.channels())
-}
-
-/// Interleaved 8-bit values as RGB (a grey channel repeated three times).
-fn rgb8(bytes: Vec<u8>, channels: usize) -> Vec<u8> {
-    if channels == 3 {
-        bytes
-    } else {
-        bytes
-            .chunks_exact(channels)
-            .flat_map(|p| [p[0]; 3])
-            .collect()
-    }
 }
