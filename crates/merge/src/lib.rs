@@ -28,7 +28,7 @@ pub use debevec::{merge_debevec, merge_debevec_masked, MergeParams, MergeReport}
 pub use error::{MergeError, Result};
 pub use fallback::clipping_mask;
 pub use mertens::{fuse_mertens, fuse_mertens_images, mertens_weights, MertensParams};
-pub use method::{merge, MergeKind, MergeMethod, MergeOptions, Merged};
+pub use method::{merge, MergeKind, MergeMethod, MergeOptions, Merged, UncertaintyKind};
 pub use noise::{
     leave_one_out, merge_noise_optimal, NoiseMerge, NoiseMergeParams, NoiseModel, NoiseSource,
 };

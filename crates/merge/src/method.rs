@@ -130,7 +130,31 @@ pub struct Merged {
     pub noise_model: Option<NoiseModel>,
 }
 
+/// How a merge's uncertainty is expressed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum UncertaintyKind {
+    /// Relative standard error σ/x (dimensionless: 0.01 is 1 %), the default.
+    #[default]
+    Relative,
+    /// Variance σ² in radiance units squared.
+    Variance,
+}
+
+hdrkit_core::named_enum!(UncertaintyKind, "uncertainty kind", {
+    Relative => "relative",
+    Variance => "variance",
+});
+
 impl Merged {
+    /// The uncertainty of every value as `kind` (noise-optimal only: `None` without a variance).
+    pub fn uncertainty(&self, kind: UncertaintyKind) -> Option<Radiance> {
+        match kind {
+            UncertaintyKind::Variance => self.variance.clone(),
+            UncertaintyKind::Relative => self.relative_error(),
+        }
+    }
+
     /// The relative standard error `σ/x` per value (noise-optimal only): +∞ where the estimate is
     /// not positive or no exposure was usable.
     pub fn relative_error(&self) -> Option<Radiance> {

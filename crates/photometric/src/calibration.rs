@@ -296,6 +296,19 @@ impl Calibration {
         Ok(c)
     }
 
+    /// Scales the variance of a relative radiance map to (cd/m²)², as [`Calibration::apply_radiance`]
+    /// scales its values: by the scale squared.
+    pub fn apply_variance(&self, variance: &mut Radiance) -> Result<()> {
+        if self.kind != Kind::Response {
+            return Err(PhotometricError::Parameter(
+                "a fit calibration converts a frame's codes, not a radiance map's variance".into(),
+            ));
+        }
+        let s2 = (self.scale * self.scale) as f32;
+        variance.data_mut().iter_mut().for_each(|x| *x *= s2);
+        Ok(())
+    }
+
     /// Scales a relative radiance map to cd/m² (response kind) and counts values outside the
     /// calibrated range.
     pub fn apply_radiance(&self, radiance: &mut Radiance) -> Result<ApplyReport> {
@@ -437,6 +450,25 @@ mod tests {
         assert_eq!(utc_string(0), "1970-01-01T00:00:00Z");
         assert_eq!(utc_string(951_782_400), "2000-02-29T00:00:00Z");
         assert_eq!(utc_string(1_797_430_261), "2026-12-16T14:11:01Z");
+    }
+
+    #[test]
+    fn a_variance_scales_so_the_relative_error_is_kept() {
+        let enc = Encoding::parse("linear16").unwrap();
+        let c = Calibration::from_response(&enc, None, 4.0, (1e-3, 1e6), 3, 0.0);
+        let mut x = Radiance::from_vec(1, 1, 1, vec![2.0]).unwrap();
+        let mut var = Radiance::from_vec(1, 1, 1, vec![0.25]).unwrap();
+        c.apply_radiance(&mut x).unwrap();
+        c.apply_variance(&mut var).unwrap();
+        assert_eq!((x.data()[0], var.data()[0]), (8.0, 4.0));
+        assert_eq!(var.data()[0].sqrt() / x.data()[0], 0.25);
+        let points = [(10.0, 1.0), (20.0, 2.0)].map(|(c, l)| crate::fit::Point {
+            code: c,
+            luminance: l,
+        });
+        let fit = crate::fit::fit(Model::Linear, &points).unwrap();
+        let fitted = Calibration::from_fit(&enc, &fit);
+        assert!(fitted.apply_variance(&mut var).is_err());
     }
 
     #[test]

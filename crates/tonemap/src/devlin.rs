@@ -357,6 +357,10 @@ pub(crate) mod tests {
         // The normalisation multiplies by 1/(max − min), so the top may land one ulp short of 1
         // (it does in the release profile).
         assert_eq!(out.data()[0], 0.0);
-        assert!((out.data()[49] - 1.0).abs() <= f32::EPSILON, "{}", out.data()[49]);
+        assert!(
+            (out.data()[49] - 1.0).abs() <= f32::EPSILON,
+            "{}",
+            out.data()[49]
+        );
     }
 }

@@ -3,8 +3,8 @@
 use crate::cmd::calibrate::{calibrate, CalibArgs, CalibrationArg};
 use crate::common::{progress_bar, read_response_for, say, Ctx, Format, Outputs, StackArgs};
 use anyhow::Result;
-use clap::{Args as ClapArgs, ValueEnum};
-use hdrkit_merge::{MergeError, MergeKind, MergeMethod, MergeOptions};
+use clap::Args as ClapArgs;
+use hdrkit_merge::{MergeError, MergeKind, MergeMethod, MergeOptions, UncertaintyKind};
 use serde_json::json;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -48,7 +48,7 @@ pub struct Args {
     #[arg(long, value_name = "FILE")]
     pub uncertainty: Option<PathBuf>,
     /// What --uncertainty holds.
-    #[arg(long, value_enum, default_value_t = UncertaintyKind::Relative)]
+    #[arg(long, default_value = "relative", value_parser = crate::common::kinds::<UncertaintyKind>(UncertaintyKind::NAMES))]
     pub uncertainty_kind: UncertaintyKind,
     /// Leave moving objects out: per pixel, exposures whose radiance disagrees with a reference
     /// exposure beyond their noise are not merged there (see hdrkit-align's ghost_masks).
@@ -112,15 +112,6 @@ impl std::str::FromStr for Method {
             s.parse().map(Method::Merge)
         }
     }
-}
-
-/// What the uncertainty file holds.
-#[derive(Clone, Copy, Debug, ValueEnum)]
-pub enum UncertaintyKind {
-    /// Relative standard error σ/x.
-    Relative,
-    /// Variance σ² in radiance units squared.
-    Variance,
 }
 
 /// The library's merge for `options`, its refusal of an option that does not apply worded with
@@ -310,8 +301,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         Some(c) => {
             let rep = c.apply_radiance(&mut merged.radiance)?;
             if let Some(v) = merged.variance.as_mut() {
-                let s2 = (c.scale * c.scale) as f32;
-                v.data_mut().iter_mut().for_each(|x| *x *= s2);
+                c.apply_variance(v)?;
             }
             if let Some(w) = rep.warning(c.luminance_range) {
                 say(format!("warning: {w}"));
@@ -332,11 +322,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         &hdrkit_io::WriteOptions { exr_half: a.half },
     )?;
     let write_ms = ms(clock);
-    if let (Some(path), Some(var)) = (&a.uncertainty, &merged.variance) {
-        let map = match a.uncertainty_kind {
-            UncertaintyKind::Variance => var.clone(),
-            UncertaintyKind::Relative => merged.relative_error().expect("a variance map"),
-        };
+    if let (Some(path), Some(map)) = (&a.uncertainty, merged.uncertainty(a.uncertainty_kind)) {
         hdrkit_io::write_radiance(path, &map)?;
         say(format!("wrote {}", path.display()));
     }
