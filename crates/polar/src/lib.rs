@@ -23,6 +23,7 @@ mod mosaic;
 mod pictures;
 mod range;
 mod raw;
+mod shot;
 mod simulate;
 mod stokes;
 mod truth;
@@ -55,6 +56,7 @@ pub use raw::{
     decode_raw, is_raw_path, raw_bytes_per_sample, read_mosaic, read_raw, read_raw_with, write_raw,
     MosaicFormat,
 };
+pub use shot::{single_shot_hdr, Shot, ShotHdr};
 pub use simulate::{mosaic_from_angles, ramp_fields, render_angles, render_mosaic, PolarizedLight};
 pub use stokes::{
     stokes, stokes_codes, stokes_mosaic, stokes_mosaic_into, StokesMaps, StokesParams,

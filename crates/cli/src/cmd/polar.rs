@@ -220,14 +220,14 @@ pub struct HdrArgs {
     /// the default: it reaches Eq. 9's range in the shadows, where a brighter pixel is worth more),
     /// seed (the paper's Gaussian alone, as Eq. 13 states it), or noise (inverse variance under
     /// --full-well/--read-noise).
-    #[arg(long, default_value = "exposure", value_parser = ["seed", "exposure", "noise"])]
-    pub weighting: String,
-    /// Full-well capacity in electrons, for --weighting noise.
-    #[arg(long, default_value_t = 20000.0)]
-    pub full_well: f64,
-    /// Read noise in electrons, for --weighting noise.
-    #[arg(long, default_value_t = 5.0)]
-    pub read_noise: f64,
+    #[arg(long, value_parser = parse_weighting)]
+    pub weighting: Option<pol::Weighting>,
+    /// Full-well capacity in electrons, for --weighting noise (default 20000).
+    #[arg(long)]
+    pub full_well: Option<f64>,
+    /// Read noise in electrons, for --weighting noise (default 5).
+    #[arg(long)]
+    pub read_noise: Option<f64>,
     /// Units with two or more saturated (or dark) pixels cannot tell their own polarization:
     /// by default they borrow d and θ from the determined units around them (a normalised
     /// Gaussian of σ --fill-sigma units, coarser levels where that is not confident). This turns
@@ -536,12 +536,27 @@ fn stokes(ctx: &Ctx, a: StokesArgs) -> Result<()> {
     Ok(())
 }
 
-/// One shot as `polar hdr` reads it.
-enum Shot {
-    /// A mono mosaic, reconstructed straight from the mosaic.
-    Mosaic(CodeImage),
-    /// Angle planes (colour sensors, per-angle files).
-    Planes(pol::AngleCodes),
+fn parse_weighting(s: &str) -> std::result::Result<pol::Weighting, String> {
+    pol::Weighting::parse(s)
+        .ok_or_else(|| format!("unknown weighting {s:?} (seed, exposure, noise)"))
+}
+
+/// The weighting asked for, its noise model's options laid over the library's model; they are
+/// refused with another weighting.
+fn weighting(a: &HdrArgs) -> Result<pol::Weighting> {
+    let mut w = a.weighting.unwrap_or(pol::HdrParams::default().weighting);
+    match &mut w {
+        pol::Weighting::NoiseOptimal(m) => {
+            m.full_well = a.full_well.unwrap_or(m.full_well);
+            m.read_noise = a.read_noise.unwrap_or(m.read_noise);
+        }
+        other if a.full_well.is_some() || a.read_noise.is_some() => anyhow::bail!(
+            "--full-well and --read-noise apply to --weighting noise, not {}",
+            other.name()
+        ),
+        _ => {}
+    }
+    Ok(w)
 }
 
 fn hdr(ctx: &Ctx, a: HdrArgs) -> Result<()> {
@@ -559,23 +574,13 @@ fn hdr(ctx: &Ctx, a: HdrArgs) -> Result<()> {
             a.t0
         );
     }
-    // A mono mosaic goes through the fused path (read straight from the mosaic, no split
-    // planes); colour sensors and per-angle files through the angle planes.
-    let shot = match (a.input.fmt.colour, a.input.mosaic()?) {
-        (None, Some(m)) => Shot::Mosaic(m),
-        (_, Some(m)) => Shot::Planes(pol::split_superpixel(&m, &a.input.layout()?)?),
-        (_, None) => Shot::Planes(a.input.codes()?),
+    let shot = match a.input.mosaic()? {
+        Some(m) => pol::Shot::Mosaic(m, a.input.layout()?),
+        None => pol::Shot::Planes(a.input.codes()?),
     };
-    let bits = match &shot {
-        Shot::Mosaic(m) => m.bits(),
-        Shot::Planes(codes) => codes.bits(),
-    };
-    // A colour sensor's raw mosaic holds one channel but its response may have three.
-    let channels = match &shot {
-        _ if a.input.fmt.colour.is_some() => 3,
-        Shot::Mosaic(m) => m.channels(),
-        Shot::Planes(codes) => codes.channels(),
-    };
+    let colour = a.input.fmt.colour;
+    let bits = shot.bits();
+    let channels = shot.response_channels(colour);
     let response = match &a.response {
         // The reconstruction resamples the table to the codes' depth; channels must fit.
         Some(p) => crate::common::read_response_checked(p, bits, channels, true, "")?,
@@ -588,14 +593,7 @@ fn hdr(ctx: &Ctx, a: HdrArgs) -> Result<()> {
         method: a.method,
         sigma: a.sigma,
         well_exposed: [a.well_exposed.0, a.well_exposed.1],
-        weighting: match a.weighting.as_str() {
-            "seed" => pol::Weighting::Seed,
-            "noise" => pol::Weighting::NoiseOptimal(pol::NoiseModel {
-                full_well: a.full_well,
-                read_noise: a.read_noise,
-            }),
-            _ => pol::Weighting::Exposure,
-        },
+        weighting: weighting(&a)?,
         fill_polarization: (!a.no_fill).then(|| pol::FillParams {
             sigma: a.fill_sigma,
             min_confidence: a.fill_min_confidence,
@@ -603,17 +601,11 @@ fn hdr(ctx: &Ctx, a: HdrArgs) -> Result<()> {
         }),
         ..Default::default()
     };
-    let res = match &shot {
-        Shot::Mosaic(m) => pol::reconstruct_mosaic(m, &a.input.layout()?, a.t0, &response, &params)
-            .map_err(|e| anyhow::anyhow!("{}: {e}", a.input.inputs[0].display()))?,
-        Shot::Planes(codes) => pol::reconstruct(codes, a.t0, &response, &params)?,
-    };
-    // Colour sensors: the HDR is reconstructed on each angle plane's Bayer sites, then the
-    // radiance (linear, where demosaicing belongs) is demosaiced.
-    let radiance = match a.input.fmt.colour {
-        Some(p) => pol::demosaic_bayer_radiance(&res.radiance, p)?,
-        None => res.radiance.clone(),
-    };
+    let pol::ShotHdr { hdr: res, radiance } =
+        pol::single_shot_hdr(&shot, colour, a.t0, &response, &params).map_err(|e| match shot {
+            pol::Shot::Mosaic(..) => anyhow::anyhow!("{}: {e}", a.input.inputs[0].display()),
+            pol::Shot::Planes(_) => e.into(),
+        })?;
     hdrkit_io::write_radiance(&a.output, &radiance)?;
     say(format!("wrote {}", a.output.display()));
     if a.dop.is_some() || a.aop.is_some() {
