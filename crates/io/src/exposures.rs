@@ -6,6 +6,7 @@
 use std::path::{Path, PathBuf};
 
 use hdrkit_core::{CodeImage, ExposureStack, Frame};
+use rayon::prelude::*;
 
 use crate::error::{IoError, Result};
 
@@ -253,32 +254,17 @@ fn same_file(a: &Path, b: &Path) -> bool {
     }
 }
 
-/// Reads every image with [`crate::read_codes`] (in parallel) and validates them as an
-/// [`ExposureStack`]; frames are named by their paths as given, so stack errors
-/// ([`IoError::Core`]) name the offending file.
+/// Reads every image with [`crate::read_codes`] (in parallel, on rayon's pool, so a caller that
+/// bounds that pool, such as the CLI's `--threads`, bounds this too) and validates them as an
+/// [`ExposureStack`]; frames keep the list's order and are named by their paths as given, so
+/// stack errors ([`IoError::Core`]) name the offending file. When several files fail, the
+/// error of the first in the list is returned.
 pub fn load_stack(list: &[(PathBuf, f64)]) -> Result<ExposureStack> {
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .min(list.len())
-        .max(1);
-    let per = list.len().div_ceil(threads).max(1);
-    let images: Vec<Result<CodeImage>> = std::thread::scope(|s| {
-        let handles: Vec<_> = list
-            .chunks(per)
-            .map(|chunk| {
-                s.spawn(move || {
-                    chunk
-                        .iter()
-                        .map(|(p, _)| crate::read_codes(p))
-                        .collect::<Vec<_>>()
-                })
-            })
-            .collect();
-        handles
-            .into_iter()
-            .flat_map(|h| h.join().expect("read_codes does not panic"))
-            .collect()
-    });
+    let images: Vec<Result<CodeImage>> = list
+        .par_iter()
+        .with_max_len(1)
+        .map(|(p, _)| crate::read_codes(p))
+        .collect();
     let mut frames = Vec::with_capacity(list.len());
     for ((path, time), img) in list.iter().zip(images) {
         frames.push(Frame {
