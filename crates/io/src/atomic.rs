@@ -100,6 +100,73 @@ impl Drop for TempFile {
     }
 }
 
+/// A streaming [`write_atomic`]: a buffered writer into a [`TempFile`] beside the destination,
+/// for output produced piece by piece (a video frame by frame). [`AtomicWriter::finish`] flushes,
+/// syncs and renames it over the destination (or stages it in an open
+/// [`crate::OutputTransaction`]); dropped unfinished (an error, a panic), the temporary file is
+/// removed and an existing file at the destination is untouched.
+///
+/// ```no_run
+/// use std::io::Write;
+/// let mut w = hdrkit_io::AtomicWriter::create("frames.bin".as_ref())?;
+/// for frame in 0u32..3 {
+///     w.write_all(&frame.to_le_bytes()).map_err(|e| hdrkit_io::IoError::Io {
+///         path: w.dest().to_path_buf(),
+///         source: e,
+///     })?;
+/// }
+/// w.finish()?;
+/// # Ok::<(), hdrkit_io::IoError>(())
+/// ```
+#[derive(Debug)]
+pub struct AtomicWriter {
+    // Declared first so it is dropped (and its buffer flushed into the file) before `temp`
+    // removes the file.
+    out: BufWriter<File>,
+    temp: TempFile,
+}
+
+impl AtomicWriter {
+    /// Checks `dest` ([`crate::check_output`]) and creates its temporary file.
+    pub fn create(dest: &Path) -> Result<AtomicWriter> {
+        let mut temp = TempFile::create(dest)?;
+        let file = temp.file.take().expect("a new temporary file is open");
+        Ok(AtomicWriter {
+            out: BufWriter::with_capacity(1 << 16, file),
+            temp,
+        })
+    }
+
+    /// The destination.
+    pub fn dest(&self) -> &Path {
+        self.temp.dest()
+    }
+
+    /// Flushes the buffer, syncs the file and moves it to the destination.
+    pub fn finish(self) -> Result<()> {
+        let AtomicWriter { out, mut temp } = self;
+        let file = out
+            .into_inner()
+            .map_err(|e| IoError::io(temp.dest(), e.into_error()))?;
+        temp.file = Some(file);
+        temp.commit()
+    }
+}
+
+impl Write for AtomicWriter {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.out.write(buf)
+    }
+
+    fn write_all(&mut self, buf: &[u8]) -> std::io::Result<()> {
+        self.out.write_all(buf)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.out.flush()
+    }
+}
+
 /// Writes `path` atomically: `write` fills a buffered temporary file in the same folder, which
 /// is flushed, synced and then renamed over `path`. On any failure (an error from `write`, a full
 /// disk, a panic) the temporary file is removed, no partial output is left and an existing file
@@ -126,10 +193,7 @@ pub(crate) fn write_atomic_with<F>(path: &Path, write: F) -> Result<()>
 where
     F: FnOnce(&mut dyn Write) -> Result<()>,
 {
-    let mut temp = TempFile::create(path)?;
-    let mut w = BufWriter::with_capacity(1 << 16, temp.file());
+    let mut w = AtomicWriter::create(path)?;
     write(&mut w)?;
-    w.flush().map_err(|e| IoError::io(path, e))?;
-    drop(w);
-    temp.commit()
+    w.finish()
 }

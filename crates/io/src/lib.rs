@@ -10,7 +10,8 @@
 //! - [`read_response`] / [`write_response`]: inverse response curves as CSV (`code,r,g,b`).
 //! - [`write_atomic`]: every file this crate writes goes through it — a temporary file in the same
 //!   folder, renamed into place only when complete — after [`check_output`] (no devices, links,
-//!   inputs or second writes). [`OutputTransaction`] makes a command's outputs all-or-nothing.
+//!   inputs or second writes); [`AtomicWriter`] is its streaming form, for output written piece
+//!   by piece. [`OutputTransaction`] makes a command's outputs all-or-nothing.
 //! - [`inputs`]: every file this crate reads is opened there: regular files only (a FIFO or a
 //!   device would block or never end), within the memory limit, and remembered as an input.
 //!
@@ -41,7 +42,7 @@ mod response_csv;
 pub mod rgbe;
 pub mod tiff_float;
 
-pub use atomic::{write_atomic, write_atomic_bytes, TempFile};
+pub use atomic::{write_atomic, write_atomic_bytes, AtomicWriter, TempFile};
 pub use codes::{read_codes, write_codes, write_png8};
 pub use error::{IoError, Result};
 pub use exif::{read_exif, ExifExposure};

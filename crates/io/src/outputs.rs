@@ -1,9 +1,9 @@
 //! What a command may write, and what it has written so far.
 //!
-//! Every file hdrkit writes goes through [`crate::write_atomic`] (or a [`crate::TempFile`] for
-//! streams), and every destination is checked here first: it must be absent or a regular file
-//! (devices, FIFOs, sockets, folders and symbolic links are refused, never replaced) in an
-//! existing folder.
+//! Every file hdrkit writes goes through [`crate::write_atomic`] (or, for streams, an
+//! [`crate::AtomicWriter`] or a [`crate::TempFile`]), and every destination is checked here
+//! first: it must be absent or a regular file (devices, FIFOs, sockets, folders and symbolic
+//! links are refused, never replaced) in an existing folder.
 //!
 //! A command makes its outputs all-or-nothing with an [`OutputTransaction`]: while one is open,
 //! finished files wait beside their destinations and are renamed into place together by

@@ -41,10 +41,11 @@
 //! the last frame, are [`VideoError::Inconsistent`].
 
 use std::fs::File;
-use std::io::{BufReader, BufWriter, ErrorKind, Read, Write};
+use std::io::{BufReader, ErrorKind, Read, Write};
 use std::path::{Path, PathBuf};
 
 use hdrkit_core::Radiance;
+use hdrkit_io::AtomicWriter;
 
 use crate::error::{Result, VideoError};
 
@@ -187,16 +188,15 @@ pub struct RawFrame {
     pub image: Radiance,
 }
 
-/// Writes a raw video frame by frame into a temporary file beside the destination, renamed over
-/// it by [`RawVideoWriter::finish`] once every declared frame is written. Dropping the writer
-/// without finishing (or a failed finish) removes the temporary file and leaves any existing file
-/// at the destination untouched.
+/// Writes a raw video frame by frame into a temporary file beside the destination (an
+/// [`hdrkit_io::AtomicWriter`]), renamed over it by [`RawVideoWriter::finish`] once every
+/// declared frame is written. Dropping the writer without finishing (or a failed finish) removes
+/// the temporary file and leaves any existing file at the destination untouched.
 #[derive(Debug)]
 pub struct RawVideoWriter {
     info: RawVideoInfo,
     dest: PathBuf,
-    temp: Option<hdrkit_io::TempFile>,
-    out: Option<BufWriter<File>>,
+    out: Option<AtomicWriter>,
     written: u32,
     plane: Vec<u8>,
 }
@@ -205,16 +205,10 @@ impl RawVideoWriter {
     /// Starts a raw video at `path` with the given shared fields.
     pub fn create(path: &Path, info: RawVideoInfo) -> Result<RawVideoWriter> {
         info.validate()?;
-        let mut temp = hdrkit_io::TempFile::create(path)?;
-        let file = temp.file().try_clone().map_err(|e| VideoError::Io {
-            path: path.to_path_buf(),
-            source: e,
-        })?;
         let mut w = RawVideoWriter {
             info,
             dest: path.to_path_buf(),
-            temp: Some(temp),
-            out: Some(BufWriter::with_capacity(1 << 16, file)),
+            out: Some(AtomicWriter::create(path)?),
             written: 0,
             plane: Vec::new(),
         };
@@ -302,26 +296,20 @@ impl RawVideoWriter {
                 self.written, self.info.frames
             )));
         }
-        let out = self
+        let mut out = self
             .out
             .take()
             .ok_or_else(|| VideoError::Parameter("the writer has failed earlier".into()))?;
-        let dest = self.dest.clone();
-        let io = |e: std::io::Error| VideoError::Io {
-            path: dest.clone(),
+        out.flush().map_err(|e| VideoError::Io {
+            path: self.dest.clone(),
             source: e,
-        };
-        drop(out.into_inner().map_err(|e| io(e.into_error()))?);
-        let temp = self
-            .temp
-            .take()
-            .ok_or_else(|| VideoError::Parameter("the writer has failed earlier".into()))?;
-        Ok(temp.commit()?)
+        })?;
+        Ok(out.finish()?)
     }
 }
 
 /// Writes to the writer's output; a failure drops the output so later writes fail too.
-fn put(out: &mut Option<BufWriter<File>>, dest: &Path, bytes: &[u8]) -> Result<()> {
+fn put(out: &mut Option<AtomicWriter>, dest: &Path, bytes: &[u8]) -> Result<()> {
     let w = out
         .as_mut()
         .ok_or_else(|| VideoError::Parameter("the writer has failed earlier".into()))?;
