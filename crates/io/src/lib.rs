@@ -8,6 +8,8 @@
 //! - [`exposures`]: `--times` lists, exposure list files, the precedence between them and EXIF,
 //!   and [`load_stack`].
 //! - [`read_response`] / [`write_response`]: inverse response curves as CSV (`code,r,g,b`).
+//! - [`csv`]: the one reader of hdrkit's small CSV tables (response curves, measurement tables),
+//!   with line numbers for errors that name the file and line.
 //! - [`write_atomic`]: every file this crate writes goes through it — a temporary file in the same
 //!   folder, renamed into place only when complete — after [`check_output`] (no devices, links,
 //!   inputs or second writes); [`AtomicWriter`] is its streaming form, for output written piece
@@ -30,6 +32,7 @@
 mod atomic;
 mod codes;
 mod color;
+pub mod csv;
 mod error;
 mod exif;
 pub mod exposures;

@@ -6,6 +6,7 @@
 //! allowed, channel order **B,G,R**) are read too and reordered to R,G,B.
 
 use crate::atomic::write_atomic;
+use crate::csv::Dialect;
 use crate::error::{IoError, Result};
 use hdrkit_core::Response;
 use std::path::Path;
@@ -14,43 +15,41 @@ use std::path::Path;
 pub fn read_response(path: &Path) -> Result<Response> {
     let text = crate::inputs::read_to_string(path).map_err(|e| IoError::io(path, e))?;
     let bad = |line: usize, msg: String| IoError::decode(path, format!("line {line}: {msg}"));
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .map(|(i, l)| (i + 1, l.trim()))
-        .filter(|(_, l)| !l.is_empty());
-    let Some((first_no, first)) = lines.next() else {
+    let mut lines = crate::csv::records(&text, Dialect::RESPONSE);
+    let Some(first) = lines.next() else {
         return Err(IoError::decode(path, "empty response file"));
     };
-    let split = |l: &str| -> Vec<String> {
-        l.split([',', ';', '\t'])
-            .map(str::trim)
-            .filter(|s| !s.is_empty())
-            .map(String::from)
-            .collect()
-    };
+    let first_no = first.line;
     // A header is a first row whose first field is not a number (`1.2e-07` is a number).
-    let header = split(first)
+    let header = first
+        .fields
         .first()
         .is_some_and(|f| f.parse::<f64>().is_err());
-    let mut rows: Vec<(usize, Vec<String>)> = Vec::new();
-    if !header {
-        rows.push((first_no, split(first)));
-    } else if !split(first)
-        .first()
-        .is_some_and(|c| c.eq_ignore_ascii_case("code"))
+    if header
+        && !first
+            .fields
+            .first()
+            .is_some_and(|c| c.eq_ignore_ascii_case("code"))
     {
         return Err(bad(
             first_no,
-            format!("expected a header starting with 'code', got '{first}'"),
+            format!(
+                "expected a header starting with 'code', got '{}'",
+                first.text
+            ),
         ));
     }
-    rows.extend(lines.map(|(n, l)| (n, split(l))));
     let width = if header {
-        split(first).len() - 1
+        first.fields.len() - 1
     } else {
-        rows[0].1.len()
+        first.fields.len()
     };
+    let rows: Vec<(usize, Vec<&str>)> = (!header)
+        .then_some(first)
+        .into_iter()
+        .chain(lines)
+        .map(|r| (r.line, r.fields))
+        .collect();
     if width == 0 {
         return Err(bad(first_no, "no value columns".into()));
     }

@@ -48,7 +48,8 @@ pub fn read_patches(path: &Path) -> Result<Vec<PatchBox>> {
 pub fn parse_patches(text: &str, path: &Path) -> Result<Vec<PatchBox>> {
     let header = ["condition", "x", "y", "w", "h", "luminance"];
     let mut out = Vec::new();
-    for (ln, f) in csv::rows(text, path, &header, "patch")? {
+    for row in hdrkit_io::csv::table(text, path, &header, "patch")? {
+        let (ln, f) = (row.line, row.fields);
         let int = |s: &str, what: &str| {
             s.parse::<usize>().map_err(|_| {
                 csv::line_error(path, ln, format!("{what} '{s}' is not a whole number ≥ 0"))

@@ -74,3 +74,16 @@ pub enum PhotometricError {
 
 /// Result with [`PhotometricError`].
 pub type Result<T, E = PhotometricError> = std::result::Result<T, E>;
+
+/// A table's problem keeps its kind: a line's as [`PhotometricError::Line`], the whole file's as
+/// [`PhotometricError::File`] (same messages).
+impl From<hdrkit_io::csv::CsvError> for PhotometricError {
+    fn from(e: hdrkit_io::csv::CsvError) -> Self {
+        use hdrkit_io::csv::CsvError;
+        match e {
+            CsvError::Line { path, line, msg } => PhotometricError::Line { path, line, msg },
+            CsvError::File { path, msg } => PhotometricError::File { path, msg },
+            other => PhotometricError::Parameter(other.to_string()),
+        }
+    }
+}

@@ -284,12 +284,12 @@ pub fn read_points(path: &Path) -> Result<Vec<Point>> {
 
 /// Parses the text of a points CSV (see [`read_points`]); `path` names it in errors.
 pub fn parse_points(text: &str, path: &Path) -> Result<Vec<Point>> {
-    csv::rows(text, path, &["code", "luminance"], "point")?
+    hdrkit_io::csv::table(text, path, &["code", "luminance"], "point")?
         .into_iter()
-        .map(|(ln, f)| {
+        .map(|r| {
             Ok(Point {
-                code: csv::number(path, ln, f[0], "code")?,
-                luminance: csv::luminance(path, ln, f[1])?,
+                code: csv::number(path, r.line, r.fields[0], "code")?,
+                luminance: csv::luminance(path, r.line, r.fields[1])?,
             })
         })
         .collect()
