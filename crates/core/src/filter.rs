@@ -97,32 +97,50 @@ pub fn gaussian_blur(src: &[f32], w: usize, h: usize, sigma: f64, border: Border
 }
 
 fn horizontal(src: &[f32], w: usize, h: usize, k: &[f32], border: Border) -> Vec<f32> {
-    let r = (k.len() / 2) as isize;
     let mut out = vec![0f32; w * h];
     out.par_chunks_mut(w)
         .zip(src.par_chunks(w))
         .take(h)
-        .for_each(|(o, row)| {
-            for (x, ov) in o.iter_mut().enumerate() {
-                let xi = x as isize;
-                let interior = xi >= r && xi + r < w as isize;
-                let mut acc = 0f32;
-                if interior {
-                    let base = (xi - r) as usize;
-                    for (kv, sv) in k.iter().zip(&row[base..base + k.len()]) {
-                        acc += kv * sv;
-                    }
-                } else {
-                    for (j, kv) in k.iter().enumerate() {
-                        if let Some(sx) = border.index(xi + j as isize - r, w) {
-                            acc += kv * row[sx];
-                        }
-                    }
-                }
-                *ov = acc;
-            }
-        });
+        .for_each(|(o, row)| convolve_row(k, row, o, border));
     out
+}
+
+/// Convolves one row with the odd-length kernel `k` (centred, `border` outside the row) into
+/// `out`, the row pass of [`convolve_separable`] and [`gaussian_blur`]: per sample the taps are
+/// summed in order from the first, starting from 0, so the result is the same bits whichever
+/// caller runs it (the interior columns are computed tap by tap across the row, which
+/// vectorises; the `k.len() / 2` columns at each end sample by sample through `border`).
+#[inline]
+pub fn convolve_row(k: &[f32], row: &[f32], out: &mut [f32], border: Border) {
+    assert_eq!(row.len(), out.len(), "row and output lengths");
+    assert!(k.len() % 2 == 1, "kernels must be odd");
+    let (w, r) = (row.len(), k.len() / 2);
+    let edge = |out: &mut [f32], x: usize| {
+        let mut acc = 0f32;
+        for (j, kv) in k.iter().enumerate() {
+            if let Some(sx) = border.index(x as isize + j as isize - r as isize, w) {
+                acc += kv * row[sx];
+            }
+        }
+        out[x] = acc;
+    };
+    if w > 2 * r {
+        let inner = w - 2 * r;
+        let oi = &mut out[r..r + inner];
+        oi.fill(0.0);
+        for (j, &kv) in k.iter().enumerate() {
+            for (ov, &sv) in oi.iter_mut().zip(&row[j..j + inner]) {
+                *ov += kv * sv;
+            }
+        }
+        for x in (0..r).chain(w - r..w) {
+            edge(out, x);
+        }
+    } else {
+        for x in 0..w {
+            edge(out, x);
+        }
+    }
 }
 
 fn vertical(src: &[f32], w: usize, h: usize, k: &[f32], border: Border) -> Vec<f32> {

@@ -42,7 +42,9 @@ use crate::error::{PolarError, Result};
 use crate::layout::MosaicLayout;
 use crate::mosaic::split_superpixel;
 use crate::stokes::fast_atan2;
-use hdrkit_core::filter::{gaussian_kernel, gaussian_radius, pyr_down, Border, BINOMIAL5};
+use hdrkit_core::filter::{
+    convolve_row, gaussian_kernel, gaussian_radius, pyr_down, Border, BINOMIAL5,
+};
 use hdrkit_core::{CodeData, CodeImage, Image, Response};
 use rayon::prelude::*;
 
@@ -888,37 +890,6 @@ fn source_row<T: Copy + Into<u32>>(
     }
 }
 
-/// The horizontal pass of the core crate's `gaussian_blur` (Reflect101) on one row, bit for
-/// bit: per sample the taps summed in order from 0, vectorised across the interior columns.
-#[inline]
-fn blur_row(kern: &[f32], row: &[f32], o: &mut [f32]) {
-    let (w, r) = (row.len(), kern.len() / 2);
-    let scalar = |o: &mut [f32], x: usize| {
-        let mut acc = 0f32;
-        for (j, &kv) in kern.iter().enumerate() {
-            acc += kv * row[refl(x as isize + j as isize - r as isize, w)];
-        }
-        o[x] = acc;
-    };
-    if w > 2 * r {
-        let inner = w - 2 * r;
-        let oi = &mut o[r..r + inner];
-        oi.fill(0.0);
-        for (j, &kv) in kern.iter().enumerate() {
-            for (ov, &sv) in oi.iter_mut().zip(&row[j..j + inner]) {
-                *ov += kv * sv;
-            }
-        }
-        for x in (0..r).chain(w - r..w) {
-            scalar(o, x);
-        }
-    } else {
-        for x in 0..w {
-            scalar(o, x);
-        }
-    }
-}
-
 /// Output rows per task of [`fill_planes`].
 const BLUR_BAND: usize = 32;
 
@@ -963,7 +934,12 @@ fn fill_planes<T: Copy + Into<u32> + Sync>(
                     );
                     let base = 3 * cw * (y - h0);
                     for (i, src) in [&s0[..], &s1[..], &s2[..]].into_iter().enumerate() {
-                        blur_row(&kern, src, &mut hz[base + i * cw..base + (i + 1) * cw]);
+                        convolve_row(
+                            &kern,
+                            src,
+                            &mut hz[base + i * cw..base + (i + 1) * cw],
+                            Border::Reflect101,
+                        );
                     }
                 }
                 // Vertical pass: output rows start at 0 and add the taps in order.
