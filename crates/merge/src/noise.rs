@@ -399,27 +399,22 @@ fn add_frame(
     scratch: &mut Gathered,
     sums: &mut Sums,
 ) {
+    fn frame<'a, T>(
+        codes: &'a [T],
+        (estimate, time, noise, mask): (&'a [f32], f32, [f32; 3], Option<&'a [u8]>),
+    ) -> FrameRow<'a, T> {
+        FrameRow {
+            codes,
+            estimate,
+            time,
+            noise,
+            mask,
+        }
+    }
+    let inputs = (estimate, time, noise, mask);
     match row(image, y) {
-        RowRef::U8(codes) => {
-            let frame = FrameRow {
-                codes,
-                estimate,
-                time,
-                noise,
-                mask,
-            };
-            accumulate(&frame, ch, &t.entry, scratch, sums)
-        }
-        RowRef::U16(codes) => {
-            let frame = FrameRow {
-                codes,
-                estimate,
-                time,
-                noise,
-                mask,
-            };
-            accumulate(&frame, ch, &t.entry, scratch, sums)
-        }
+        RowRef::U8(codes) => accumulate(&frame(codes, inputs), ch, &t.entry, scratch, sums),
+        RowRef::U16(codes) => accumulate(&frame(codes, inputs), ch, &t.entry, scratch, sums),
     }
 }
 

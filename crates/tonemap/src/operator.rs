@@ -373,59 +373,42 @@ pub struct ToneOptions {
     pub gamma: Option<f32>,
 }
 
-/// Which operators use each option (`gamma` applies to all).
-const APPLIES: &[(&str, &[OperatorKind])] = {
-    use OperatorKind::*;
-    &[
-        ("key", &[Reinhard, ReinhardLocal]),
-        ("auto_key", &[Reinhard, ReinhardLocal]),
-        ("white", &[Reinhard, ReinhardLocal]),
-        ("auto_white", &[Reinhard, ReinhardLocal]),
-        ("phi", &[ReinhardLocal]),
-        ("epsilon", &[ReinhardLocal]),
-        ("intensity", &[Devlin]),
-        ("light_adapt", &[Devlin]),
-        ("color_adapt", &[Devlin]),
-        ("contrast", &[Devlin, Mantiuk]),
-        ("equalize", &[Mantiuk]),
-        ("bias", &[Drago]),
-        ("saturation", &[Drago, Mantiuk, Retina, Clahe]),
-        ("clip_low", &[Retina]),
-        ("clip_high", &[Retina]),
-        ("clip_limit", &[Clahe]),
-        ("tiles", &[Clahe]),
-        ("ev", &[Exposure]),
-        ("auto_exposure", &[Exposure]),
-        ("opencv", &[Devlin, Drago]),
-    ]
-};
-
 impl ToneOptions {
-    /// The names of the options that are set.
-    fn given(&self) -> Vec<&'static str> {
-        let set = [
-            ("key", self.key.is_some()),
-            ("auto_key", self.auto_key),
-            ("white", self.white.is_some()),
-            ("auto_white", self.auto_white),
-            ("phi", self.phi.is_some()),
-            ("epsilon", self.epsilon.is_some()),
-            ("intensity", self.intensity.is_some()),
-            ("light_adapt", self.light_adapt.is_some()),
-            ("color_adapt", self.color_adapt.is_some()),
-            ("contrast", self.contrast.is_some()),
-            ("equalize", self.equalize),
-            ("bias", self.bias.is_some()),
-            ("saturation", self.saturation.is_some()),
-            ("clip_low", self.clip_low.is_some()),
-            ("clip_high", self.clip_high.is_some()),
-            ("clip_limit", self.clip_limit.is_some()),
-            ("tiles", self.tiles.is_some()),
-            ("ev", self.ev.is_some()),
-            ("auto_exposure", self.auto_exposure),
-            ("opencv", self.opencv),
+    /// The options that are set, each with the operators that use it (`gamma` applies to all
+    /// and is not listed).
+    fn given(&self) -> Vec<(&'static str, &'static [OperatorKind])> {
+        use OperatorKind::*;
+        const REINHARD: &[OperatorKind] = &[Reinhard, ReinhardLocal];
+        let set: [(&str, bool, &[OperatorKind]); 20] = [
+            ("key", self.key.is_some(), REINHARD),
+            ("auto_key", self.auto_key, REINHARD),
+            ("white", self.white.is_some(), REINHARD),
+            ("auto_white", self.auto_white, REINHARD),
+            ("phi", self.phi.is_some(), &[ReinhardLocal]),
+            ("epsilon", self.epsilon.is_some(), &[ReinhardLocal]),
+            ("intensity", self.intensity.is_some(), &[Devlin]),
+            ("light_adapt", self.light_adapt.is_some(), &[Devlin]),
+            ("color_adapt", self.color_adapt.is_some(), &[Devlin]),
+            ("contrast", self.contrast.is_some(), &[Devlin, Mantiuk]),
+            ("equalize", self.equalize, &[Mantiuk]),
+            ("bias", self.bias.is_some(), &[Drago]),
+            (
+                "saturation",
+                self.saturation.is_some(),
+                &[Drago, Mantiuk, Retina, Clahe],
+            ),
+            ("clip_low", self.clip_low.is_some(), &[Retina]),
+            ("clip_high", self.clip_high.is_some(), &[Retina]),
+            ("clip_limit", self.clip_limit.is_some(), &[Clahe]),
+            ("tiles", self.tiles.is_some(), &[Clahe]),
+            ("ev", self.ev.is_some(), &[Exposure]),
+            ("auto_exposure", self.auto_exposure, &[Exposure]),
+            ("opencv", self.opencv, &[Devlin, Drago]),
         ];
-        set.into_iter().filter(|s| s.1).map(|s| s.0).collect()
+        set.into_iter()
+            .filter(|s| s.1)
+            .map(|(name, _, users)| (name, users))
+            .collect()
     }
 
     /// The operator `kind` with these options laid over its defaults, and the display encoding
@@ -435,11 +418,7 @@ impl ToneOptions {
         &self,
         kind: OperatorKind,
     ) -> Result<(Operator, Option<Encoding>), TonemapError> {
-        for option in self.given() {
-            let (_, users) = APPLIES
-                .iter()
-                .find(|a| a.0 == option)
-                .expect("every option is in the table");
+        for (option, users) in self.given() {
             if !users.contains(&kind) {
                 let names: Vec<_> = users.iter().map(|k| k.name()).collect();
                 return Err(TonemapError::NotApplicable {
