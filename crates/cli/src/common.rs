@@ -71,7 +71,8 @@ pub struct StackArgs {
     #[arg(long, value_parser = ["mtb"])]
     pub align: Option<String>,
     /// Largest MTB shift as bits (6: up to 63 px).
-    #[arg(long, default_value_t = 6, value_name = "BITS")]
+    #[arg(long, default_value_t = hdrkit_align::MtbParams::default().max_bits,
+          value_name = "BITS", requires = "align")]
     pub align_bits: u32,
     /// Keep the full frame size when aligning (pixels shifted in are black, which merges ignore).
     #[arg(long)]
@@ -336,10 +337,7 @@ fn check_folder_output(dir: &Path) -> Result<()> {
 pub fn read_radiance(path: &Path, allow_non_finite: bool) -> Result<hdrkit_core::Radiance> {
     let mut img = hdrkit_io::read_radiance(path)?;
     if allow_non_finite {
-        img.data_mut()
-            .iter_mut()
-            .filter(|v| !v.is_finite())
-            .for_each(|v| *v = 0.0);
+        img.zero_non_finite();
     } else if let Err(e) = hdrkit_io::ensure_finite(path, &img) {
         anyhow::bail!("{e} (pass --allow-non-finite to treat such values as 0)");
     }
@@ -378,16 +376,10 @@ pub fn read_any_image(path: &Path, allow_non_finite: bool) -> Result<LoadedImage
         None
     };
     Ok(match codes {
-        Some(c) => {
-            let scale = 1.0 / ((1u32 << c.bits()) - 1) as f32;
-            let v: Vec<f32> = (0..c.data().len())
-                .map(|i| c.data().get(i) as f32 * scale)
-                .collect();
-            LoadedImage {
-                img: hdrkit_core::Radiance::from_vec(c.width(), c.height(), c.channels(), v)?,
-                bits: Some(c.bits()),
-            }
-        }
+        Some(c) => LoadedImage {
+            img: c.normalized(),
+            bits: Some(c.bits()),
+        },
         None => LoadedImage {
             img: read_radiance(path, allow_non_finite)?,
             bits: None,
@@ -402,6 +394,90 @@ pub fn parse_f64_pair(s: &str) -> std::result::Result<(f64, f64), String> {
         .ok_or_else(|| format!("{s:?}: expected LOW,HIGH"))?;
     let p = |v: &str| v.trim().parse::<f64>().map_err(|e| format!("{s:?}: {e}"));
     Ok((p(a)?, p(b)?))
+}
+
+/// Two numbers given as `LOW,HIGH`, shown the same way (so that clap can show a library's
+/// default pair in `--help`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pair(pub f64, pub f64);
+
+impl std::str::FromStr for Pair {
+    type Err = String;
+
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        parse_f64_pair(s).map(|(a, b)| Pair(a, b))
+    }
+}
+
+impl std::fmt::Display for Pair {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{},{}", self.0, self.1)
+    }
+}
+
+impl From<[f64; 2]> for Pair {
+    fn from([a, b]: [f64; 2]) -> Self {
+        Pair(a, b)
+    }
+}
+
+impl From<(f64, f64)> for Pair {
+    fn from((a, b): (f64, f64)) -> Self {
+        Pair(a, b)
+    }
+}
+
+/// Exposure times given as `T1,T2,...` (seconds, fractions allowed), shown the same way.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Times(pub Vec<f64>);
+
+impl std::str::FromStr for Times {
+    type Err = String;
+
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        hdrkit_io::parse_times(s)
+            .map(Times)
+            .map_err(|e| e.to_string())
+    }
+}
+
+impl std::fmt::Display for Times {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let t: Vec<String> = self.0.iter().map(f64::to_string).collect();
+        f.write_str(&t.join(","))
+    }
+}
+
+impl From<Vec<f64>> for Times {
+    fn from(t: Vec<f64>) -> Self {
+        Times(t)
+    }
+}
+
+/// `--repeat N` of commands that time their stage for benchmarks.
+#[derive(ClapArgs, Clone, Copy, Debug)]
+pub struct RepeatArgs {
+    /// Benchmarking: run the stage N times (default once) and report the median time in
+    /// --json, as a peer's in-process timing would (decoding excluded).
+    #[arg(long, value_name = "N", hide_short_help = true,
+          value_parser = clap::builder::TypedValueParser::map(clap::value_parser!(u16).range(1..=1000), usize::from))]
+    pub repeat: Option<usize>,
+}
+
+impl RepeatArgs {
+    /// Runs `stage` as often as asked; its last result, the median time in ms and the runs.
+    pub fn run<T>(&self, mut stage: impl FnMut() -> Result<T>) -> Result<(T, f64, usize)> {
+        let mut times = Vec::new();
+        let mut last = None;
+        for _ in 0..self.repeat.unwrap_or(1) {
+            let clock = std::time::Instant::now();
+            last = Some(stage()?);
+            times.push(clock.elapsed().as_secs_f64() * 1e3);
+        }
+        times.sort_by(f64::total_cmp);
+        let last = last.ok_or_else(|| anyhow::anyhow!("--repeat must be at least 1"))?;
+        Ok((last, times[times.len() / 2], times.len()))
+    }
 }
 
 /// The file name's extension, lower-case ("" when there is none).
@@ -434,19 +510,19 @@ pub struct CameraArgs {
     #[arg(long)]
     pub curve: Option<String>,
     /// Bits per code (1..16).
-    #[arg(long, default_value_t = 8)]
+    #[arg(long, default_value_t = hdrkit_simulate::Camera::default().bits)]
     pub bits: u8,
     /// Full-well capacity in electrons (sets shot noise); 0 renders without noise.
-    #[arg(long, default_value_t = 20000.0)]
+    #[arg(long, default_value_t = hdrkit_simulate::Camera::default().full_well_electrons)]
     pub full_well: f64,
     /// Read noise, electrons (standard deviation).
-    #[arg(long, default_value_t = 5.0)]
+    #[arg(long, default_value_t = hdrkit_simulate::Camera::default().read_noise_electrons)]
     pub read_noise: f64,
     /// Leave out photon shot noise.
     #[arg(long)]
     pub no_shot_noise: bool,
     /// Noise seed.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = hdrkit_simulate::Camera::default().seed)]
     pub seed: u64,
 }
 

@@ -92,6 +92,42 @@ impl CodeImage {
         })
     }
 
+    /// Values rounded to the nearest `bits`-bit code and clamped to `0..=2^bits − 1` (e.g.
+    /// interpolated code planes written back as an image); 8 bits or fewer are stored as bytes.
+    pub fn quantize(img: &crate::Image<f32>, bits: u8) -> Result<Self> {
+        if !(1..=16).contains(&bits) {
+            return Err(CoreError::BitDepth(format!(
+                "bit depth {bits} is outside 1..=16"
+            )));
+        }
+        let top = ((1u32 << bits) - 1) as f32;
+        let code = |x: f32| x.round().clamp(0.0, top);
+        let data = if bits <= 8 {
+            CodeData::U8(img.data().iter().map(|&x| code(x) as u8).collect())
+        } else {
+            CodeData::U16(img.data().iter().map(|&x| code(x) as u16).collect())
+        };
+        Self::new(img.width(), img.height(), img.channels(), bits, data)
+    }
+
+    /// The codes as `f32` values (code 17 is 17.0).
+    pub fn values(&self) -> crate::Image<f32> {
+        self.scaled(1.0)
+    }
+
+    /// The codes divided by the largest code of their depth, `2^bits − 1`: 0..=1.
+    pub fn normalized(&self) -> crate::Image<f32> {
+        self.scaled(1.0 / ((1u32 << self.bits) - 1) as f32)
+    }
+
+    fn scaled(&self, scale: f32) -> crate::Image<f32> {
+        let v = (0..self.data.len())
+            .map(|i| self.data.get(i) as f32 * scale)
+            .collect();
+        crate::Image::from_vec(self.width, self.height, self.channels, v)
+            .expect("the codes' own size")
+    }
+
     /// An 8-bit image from interleaved bytes.
     pub fn from_u8(width: usize, height: usize, channels: usize, data: Vec<u8>) -> Result<Self> {
         Self::new(width, height, channels, 8, CodeData::U8(data))
@@ -135,5 +171,27 @@ impl CodeImage {
     #[inline]
     pub fn code(&self, p: usize, c: usize) -> u16 {
         self.data.get(p * self.channels + c)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Image;
+
+    #[test]
+    fn quantize_rounds_and_clamps_to_the_depth() {
+        let img = Image::from_vec(4, 1, 1, vec![-3.0f32, 1.49, 1.5, 300.0]).unwrap();
+        let q8 = CodeImage::quantize(&img, 8).unwrap();
+        assert_eq!(
+            (0..4).map(|p| q8.code(p, 0)).collect::<Vec<_>>(),
+            [0, 1, 2, 255]
+        );
+        assert!(matches!(q8.data(), CodeData::U8(_)));
+        let q10 = CodeImage::quantize(&img, 10).unwrap();
+        assert_eq!(q10.code(3, 0), 300);
+        assert!(CodeImage::quantize(&img, 0).is_err());
+        assert_eq!(q10.values().data(), &[0.0, 1.0, 2.0, 300.0]);
+        assert_eq!(q8.normalized().data()[3], 1.0);
     }
 }

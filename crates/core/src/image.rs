@@ -118,6 +118,19 @@ impl Radiance {
         }
     }
 
+    /// How many values are NaN or infinite.
+    pub fn count_non_finite(&self) -> usize {
+        self.data.iter().filter(|v| !v.is_finite()).count()
+    }
+
+    /// Sets every NaN or infinite value to 0 (for inputs whose producer marks holes that way).
+    pub fn zero_non_finite(&mut self) {
+        self.data
+            .iter_mut()
+            .filter(|v| !v.is_finite())
+            .for_each(|v| *v = 0.0);
+    }
+
     /// Position and value of the first NaN or infinite value, if any.
     pub fn first_non_finite(&self) -> Option<(usize, usize, f32)> {
         let i = self.data.iter().position(|v| !v.is_finite())?;

@@ -141,6 +141,18 @@ pub struct Decoded {
     pub saturated: usize,
 }
 
+impl Decoded {
+    /// The values brought to relative exposure 1 from a capture at relative exposure
+    /// `exposure` (see [`crate::Exposure::relative`]): divided by it.
+    pub fn at_unit_exposure(mut self, exposure: f64) -> Decoded {
+        if exposure != 1.0 {
+            let e = exposure as f32;
+            self.values.data_mut().iter_mut().for_each(|x| *x /= e);
+        }
+        self
+    }
+}
+
 impl Encoding {
     /// Parses an encoding name, case-insensitively (table in the module documentation).
     pub fn parse(spec: &str) -> Result<Encoding> {

@@ -58,12 +58,6 @@ pub enum PhotometricError {
     /// An error of the shared types.
     #[error(transparent)]
     Core(#[from] hdrkit_core::CoreError),
-    /// Response recovery failed.
-    #[error(transparent)]
-    Calibrate(#[from] hdrkit_calibrate::CalibrateError),
-    /// Merging failed.
-    #[error(transparent)]
-    Merge(#[from] hdrkit_merge::MergeError),
     /// The virtual camera rejected its set-up.
     #[error(transparent)]
     Simulate(#[from] hdrkit_simulate::SimError),

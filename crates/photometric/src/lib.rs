@@ -6,7 +6,8 @@
 //! - [`exposure`]: relative exposure from time, aperture, ISO/gain and ND filters; several capture
 //!   set-ups stitched into one calibration stack (seed §3.2, §4.1).
 //! - Response recovery for any bit depth is hdrkit-calibrate's Robertson
-//!   ([`hdrkit_calibrate::calibrate_robertson`]), whose memory is linear in the code levels.
+//!   (`hdrkit_calibrate::calibrate_robertson`, run by the caller on [`exposure`]'s stack), whose
+//!   memory is linear in the code levels.
 //! - [`absolute`]: patches of measured luminance, the scale minimising the relative error, errors
 //!   inside and outside the calibrated range (seed §3.3, §4.3).
 //! - [`mod@fit`]: parametric responses fitted to codes vs luminance, inverted to extrapolate (§4.4).

@@ -129,6 +129,12 @@ impl HdrMethod {
     }
 }
 
+impl std::fmt::Display for HdrMethod {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// Per-sample weights of Eq. 13 (and of Eq. 16's pairs), see the module docs.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub enum Weighting {

@@ -17,7 +17,7 @@ use crate::angles::{AngleCodes, AngleRadiance};
 use crate::error::{PolarError, Result};
 use crate::layout::MosaicLayout;
 use crate::raw::{read_mosaic, MosaicFormat};
-use hdrkit_core::{CodeData, CodeImage, Radiance};
+use hdrkit_core::{CodeData, CodeImage, Radiance, Response};
 use hdrkit_io::IoError;
 use rayon::prelude::*;
 use std::fmt;
@@ -525,6 +525,32 @@ pub fn codes_to_radiance(planes: &AngleCodes, lut: Option<&[f32]>) -> Result<Ang
     };
     let p = planes.planes();
     AngleRadiance::new([conv(&p[0]), conv(&p[1]), conv(&p[2]), conv(&p[3])])
+}
+
+/// Angle planes of `bits`-bit code values (interpolated ones too: demosaicing interpolates
+/// codes) through the inverse response `response` (resampled to `bits`, its first channel),
+/// interpolating linearly between table entries. Also returns the clip level: the response at
+/// the top code.
+pub fn linearise_planes(
+    planes: &AngleRadiance,
+    bits: u8,
+    response: &Response,
+) -> Result<(AngleRadiance, f32)> {
+    let table = response.resample(bits)?;
+    let lut: Vec<f32> = table.channel(0).iter().map(|&v| v as f32).collect();
+    let top = ((1u32 << bits) - 1) as f32;
+    let last = lut.len() - 1;
+    let lin = |img: &Radiance| {
+        img.map(|&v| {
+            let x = v.clamp(0.0, top);
+            let (i, f) = (x.floor() as usize, x - x.floor());
+            let j = (i + 1).min(last);
+            lut[i] + f * (lut[j] - lut[i])
+        })
+    };
+    let p = planes.planes();
+    let planes = AngleRadiance::new([lin(&p[0]), lin(&p[1]), lin(&p[2]), lin(&p[3])])?;
+    Ok((planes, lut[last]))
 }
 
 /// Reads four per-angle frames (0°, 45°, 90°, 135°, in that order) as one set: each file is

@@ -29,6 +29,12 @@ use rayon::prelude::*;
 /// exposure ratio at 1999 (≈ 11 bits).
 pub const MAX_DOP_FOR_RANGE: f64 = 0.999;
 
+/// The degrees of polarization of the seed's Table I rows.
+pub const TABLE_I_DOPS: [f64; 3] = [0.2, 0.5, 0.8];
+
+/// The camera bit depth of the seed's Table I.
+pub const TABLE_I_BITS: u8 = 8;
+
 /// Dynamic range of an ideal `bits`-bit camera without polarization, `20·log10(2^bits − 1)` dB
 /// (`L_min = 1`): 48.13 dB at 8 bits.
 pub fn base_dynamic_range_db(bits: u8) -> f64 {
@@ -120,7 +126,7 @@ pub fn expected_gain(d: f64, bits: u8) -> Result<ExpectedGain> {
     })
 }
 
-/// [`expected_gain`] for several DoPs (Table I is `&[0.2, 0.5, 0.8]` at 8 bits).
+/// [`expected_gain`] for several DoPs (Table I is [`TABLE_I_DOPS`] at [`TABLE_I_BITS`]).
 pub fn expected_gain_table(dops: &[f64], bits: u8) -> Result<Vec<ExpectedGain>> {
     dops.iter().map(|&d| expected_gain(d, bits)).collect()
 }

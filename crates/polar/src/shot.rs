@@ -2,8 +2,9 @@
 //! for it here rather than by each caller.
 
 use crate::{
-    demosaic_bayer_radiance, reconstruct, reconstruct_mosaic, split_superpixel, AngleCodes,
-    BayerPattern, HdrParams, HdrResult, MosaicLayout, Result,
+    codes_to_radiance, demosaic_angle_bayer, demosaic_bayer_radiance, demosaic_bilinear,
+    reconstruct, reconstruct_mosaic, split_superpixel, AngleCodes, AngleRadiance, BayerPattern,
+    HdrParams, HdrResult, MosaicLayout, PolarError, Result,
 };
 use hdrkit_core::{CodeImage, Radiance, Response};
 
@@ -15,6 +16,22 @@ pub enum Shot {
     /// Angle planes already apart (per-angle files).
     Planes(AngleCodes),
 }
+
+/// How the angle planes of a mono mosaic are formed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Demosaic {
+    /// One sample per angle per 2x2 cell (half resolution, no interpolation; the default).
+    #[default]
+    Superpixel,
+    /// Full resolution, each angle interpolated from its neighbours.
+    Bilinear,
+}
+
+hdrkit_core::named_enum!(Demosaic, "demosaic", {
+    Superpixel => "superpixel",
+    Bilinear => "bilinear",
+});
 
 /// A shot's single-shot HDR.
 #[derive(Clone, Debug)]
@@ -42,6 +59,37 @@ impl Shot {
             (Some(_), _) => 3,
             (None, Shot::Mosaic(m, _)) => m.channels(),
             (None, Shot::Planes(p)) => p.channels(),
+        }
+    }
+
+    /// One code sample per angle per calculation unit (a colour sensor's planes still Bayer).
+    pub fn codes(&self) -> Result<AngleCodes> {
+        match self {
+            Shot::Mosaic(m, layout) => split_superpixel(m, layout),
+            Shot::Planes(p) => Ok(p.clone()),
+        }
+    }
+
+    /// Linear angle planes (code values): `demosaic` for a mono mosaic; a colour sensor's
+    /// planes (`colour`, the Bayer pattern inside each) demosaiced to RGB. Bilinear needs a mono
+    /// mosaic.
+    pub fn planes(
+        &self,
+        demosaic: Demosaic,
+        colour: Option<BayerPattern>,
+    ) -> Result<AngleRadiance> {
+        match (demosaic, self, colour) {
+            (Demosaic::Bilinear, _, Some(_)) => Err(PolarError::Parameter(
+                "bilinear demosaicing is for mono mosaics; colour planes are demosaiced by \
+                 their Bayer pattern"
+                    .into(),
+            )),
+            (Demosaic::Bilinear, Shot::Planes(_), None) => Err(PolarError::Parameter(
+                "bilinear demosaicing needs one mosaic, not per-angle images".into(),
+            )),
+            (Demosaic::Bilinear, Shot::Mosaic(m, layout), None) => demosaic_bilinear(m, layout),
+            (Demosaic::Superpixel, _, Some(p)) => demosaic_angle_bayer(&self.codes()?, p),
+            (Demosaic::Superpixel, _, None) => codes_to_radiance(&self.codes()?, None),
         }
     }
 }

@@ -149,6 +149,11 @@ fn json_num(v: f64) -> String {
 }
 
 impl StokesMaps {
+    /// The AoP in degrees, [0, 180) (the library keeps radians).
+    pub fn aop_degrees(&self) -> Radiance {
+        self.aop.map(|v| v.to_degrees())
+    }
+
     /// Empty (0×0) maps, to pass to [`stokes_mosaic_into`] the first time.
     pub fn empty() -> StokesMaps {
         let e = || Radiance::from_vec(0, 0, 1, Vec::new()).expect("empty image");

@@ -4,6 +4,10 @@ use crate::camera::Camera;
 use crate::error::{Result, SimError};
 use hdrkit_core::{stats, Radiance};
 
+/// Exposures in a bracket when the caller does not say: seven, enough for the built-in
+/// scenes' 6–7.5 decades at one to two stops apart on an 8-bit camera.
+pub const DEFAULT_EXPOSURES: usize = 7;
+
 /// How [`auto_times`] brackets a scene. The defaults suit the built-in scenes and 8-bit cameras.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Bracketing {

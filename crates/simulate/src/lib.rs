@@ -32,8 +32,8 @@ mod error;
 mod scene;
 pub mod texture;
 
-pub use bracket::{auto_times, Bracketing};
+pub use bracket::{auto_times, Bracketing, DEFAULT_EXPOSURES};
 pub use camera::{Camera, MAX_FULL_WELL};
 pub use curve::{Curve, FILMIC_DEFAULT_CONTRAST, FILMIC_GAMMA};
 pub use error::{Result, SimError};
-pub use scene::{chart_patches, Patch, Scene, CHART_BACKGROUND};
+pub use scene::{chart_patches, Patch, RenderSize, Scene, CHART_BACKGROUND};

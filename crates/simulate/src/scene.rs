@@ -5,10 +5,31 @@ use crate::texture::{hash01, value_noise};
 use hdrkit_core::Radiance;
 use rayon::prelude::*;
 
+/// How big a built-in scene is rendered when the caller does not say: VGA, linear RGB.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RenderSize {
+    /// Width in pixels. Default 640.
+    pub width: usize,
+    /// Height in pixels. Default 480.
+    pub height: usize,
+    /// 1 (luminance) or 3 (linear RGB). Default 3.
+    pub channels: usize,
+}
+
+impl Default for RenderSize {
+    fn default() -> Self {
+        RenderSize {
+            width: 640,
+            height: 480,
+            channels: 3,
+        }
+    }
+}
+
 /// A built-in high-dynamic-range scene. Radiance is relative (linear, arbitrary units), rendered
 /// deterministically at any size; every scene spans more than 5 orders of magnitude, with smooth
 /// regions, sharp edges and varied colours.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub enum Scene {
     /// Horizontal log-luminance ramp over 6 decades, luminance `10⁻³` at the left column to `10³`
     /// at the right, in 8 horizontal bands: a neutral wedge stepped every half decade (13 steps,
@@ -20,7 +41,8 @@ pub enum Scene {
     /// ≈ 2·10³), a sunlit patch on the floor (≈ 5–10) and, through the window, a blue sky with
     /// clouds (≈ 20–150), green hills (≈ 5–20) and a sun disc at ≈ 6·10⁴ with a glow around it.
     /// About 7.5 decades from the darkest to the brightest value. Rendered with 2×2 supersampling
-    /// (anti-aliased edges).
+    /// (anti-aliased edges). The default.
+    #[default]
     Window,
     /// A test chart on a uniform dark background (3·10⁻⁴): a 6 × 4 grid of uniform patches, the
     /// first 18 (row by row) neutral with luminance log-spaced from `10⁻³` to `10³` (a factor

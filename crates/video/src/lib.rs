@@ -41,6 +41,7 @@ pub mod capture;
 mod error;
 pub mod preview;
 pub mod rawvideo;
+pub mod rig;
 pub mod sampling;
 pub mod scene;
 pub mod sequence;
@@ -52,11 +53,12 @@ pub use capture::{
 pub use error::{Result, VideoError};
 pub use preview::{
     open_preview, rgb8, PngSequenceWriter, PreviewSink, PreviewWriter, StereoPreview,
-    FFMPEG_MISSING,
+    DEFAULT_PREVIEW_FPS, FFMPEG_MISSING,
 };
 pub use rawvideo::{
     read_raw_video, FrameHeader, RawFrame, RawVideoInfo, RawVideoReader, RawVideoWriter,
 };
+pub use rig::{ExposureMode, RigOptions};
 pub use sampling::{sampling_ratio, sampling_ratio_with_switch};
 pub use scene::{Layer, LayeredScene, Mapping, Shape, View, ViewTruth};
 pub use sequence::{

@@ -23,6 +23,9 @@ use hdrkit_tonemap::{encode_u8, SequenceOperator, SequenceTonemapper, Tonemapped
 pub const FFMPEG_MISSING: &str =
     "ffmpeg not found; install it (Debian: apt install ffmpeg) or write an EXR sequence instead";
 
+/// Frame rate of a preview video when the caller names none (the common video rate).
+pub const DEFAULT_PREVIEW_FPS: f64 = 30.0;
+
 /// A destination for 8-bit RGB preview frames (interleaved, `width·height·3` bytes, rows top to
 /// bottom).
 pub trait PreviewSink {

@@ -5,6 +5,40 @@ use crate::raster::{line_height, text_width, title_text, Canvas, Rgb};
 use image::RgbImage;
 use rayon::prelude::*;
 
+/// Camera codes as an 8-bit RGB thumbnail source: codes deeper than 8 bits keep their top 8
+/// bits; grey is repeated into R, G and B, a fourth (alpha) channel dropped.
+pub fn rgb8_of_codes(codes: &hdrkit_core::CodeImage) -> Result<RgbImage> {
+    let shift = codes.bits().saturating_sub(8);
+    let d = codes.data();
+    rgb8_from(codes.width(), codes.height(), codes.channels(), |i| {
+        (d.get(i) >> shift).min(255) as u8
+    })
+}
+
+/// A picture decoded to values in 0..=1 as an 8-bit RGB thumbnail source (rounded codes;
+/// channels as in [`rgb8_of_codes`]).
+pub fn rgb8_of_unit(img: &hdrkit_core::Image<f32>) -> Result<RgbImage> {
+    let d = img.data();
+    rgb8_from(img.width(), img.height(), img.channels(), |i| {
+        (d[i] * 255.0).round() as u8
+    })
+}
+
+fn rgb8_from(w: usize, h: usize, ch: usize, value: impl Fn(usize) -> u8) -> Result<RgbImage> {
+    let mut out = Vec::with_capacity(w * h * 3);
+    for p in 0..w * h {
+        for k in 0..3 {
+            out.push(value(p * ch + if ch >= 3 { k } else { 0 }));
+        }
+    }
+    let (wu, hu) = (u32::try_from(w), u32::try_from(h));
+    match (wu, hu) {
+        (Ok(wu), Ok(hu)) => RgbImage::from_raw(wu, hu, out),
+        _ => None,
+    }
+    .ok_or_else(|| VizError::Parameter(format!("cannot hold a {w}x{h} picture")))
+}
+
 /// Options of [`contact_sheet`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct ContactOptions {

@@ -436,6 +436,12 @@ fn fmt_value(m: i32, k: i32) -> String {
     }
 }
 
+/// The scale of [`disparity_picture`] for a map: its largest disparity, at least 1 pixel (use
+/// the first frame's for a whole sequence, so that colours mean the same in every frame).
+pub fn disparity_scale(d: &hdrkit_core::Image<f32>) -> f32 {
+    d.data().iter().copied().fold(1.0, f32::max)
+}
+
 /// A disparity map in false colour — viridis from 0 to `max` pixels (at least 1) — as 8-bit
 /// RGB codes; pixels without a disparity (NaN: regions that keep their own data) are mid grey,
 /// which viridis does not contain.

@@ -55,11 +55,13 @@ mod raster;
 mod response;
 
 pub use colormap::{cie_lightness, ColourMap};
-pub use contact::{box_resize, contact_sheet, exposure_label, ContactOptions};
+pub use contact::{
+    box_resize, contact_sheet, exposure_label, rgb8_of_codes, rgb8_of_unit, ContactOptions,
+};
 pub use error::{Result, VizError};
 pub use falsecolor::{
-    disparity_picture, false_colour, false_colour_with_layout, BarTicks, FalseColourLayout,
-    FalseColourOptions,
+    disparity_picture, disparity_scale, false_colour, false_colour_with_layout, BarTicks,
+    FalseColourLayout, FalseColourOptions,
 };
 pub use heatmap::{plot_heatmap, HeatMap};
 pub use histogram::{

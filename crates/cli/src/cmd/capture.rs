@@ -1,24 +1,15 @@
 //! `hdrkit capture`: synchronised stereo capture (seed 002 §2.5) from two virtual cameras
 //! looking at a layered scene with known depth and a moving object.
 
-use crate::common::{read_radiance, say, CameraArgs, Ctx, Format, Outputs};
+use crate::common::{read_radiance, say, CameraArgs, Ctx, Format, Outputs, Times};
 use anyhow::{bail, Result};
-use clap::{Args as ClapArgs, ValueEnum};
+use clap::Args as ClapArgs;
 use hdrkit_video::{
-    capture_with, CaptureConfig, CapturedFrame, LayeredScene, SyncMode, Timing, View, VirtualCamera,
+    capture_with, CapturedFrame, ExposureMode, LayeredScene, RigOptions, SyncMode, View,
 };
 use serde_json::json;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
-
-/// How the two cameras expose.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum Mode {
-    /// Each camera keeps one exposure: the left the long one, the right the short one (§2.2).
-    Spatial,
-    /// Both cameras cycle through all the exposures, frame by frame (§2.1).
-    Temporal,
-}
 
 /// Capture a stereo video from two virtual cameras, one thread per camera.
 ///
@@ -39,34 +30,39 @@ pub struct Args {
     /// Use virtual cameras (the only kind this build drives).
     #[arg(long = "virtual")]
     pub virtual_cameras: bool,
-    /// Exposure mode.
-    #[arg(long, value_enum, default_value = "temporal")]
-    pub mode: Mode,
+    /// Exposure mode: temporal (both cameras cycle through all the exposures, frame by frame,
+    /// §2.1) or spatial (each camera keeps one: the left the long one, the right the short one,
+    /// §2.2).
+    #[arg(long, default_value_t = RigOptions::default().mode,
+          value_parser = crate::common::kinds::<ExposureMode>(ExposureMode::NAMES))]
+    pub mode: ExposureMode,
     /// Exposure times in seconds (fractions allowed): the cycle of each camera (temporal), or
     /// the short (right) and long (left) time (spatial). Default 4:1 as in the seed's Fig. 2.8.
-    #[arg(long, default_value = "6.71e-3,26.84e-3", value_name = "T1,T2,...")]
-    pub times: String,
+    #[arg(long, default_value_t = RigOptions::default().times.into(), value_name = "T1,T2,...")]
+    pub times: Times,
     /// Frames per camera (1..=1000000: over nine hours at 30 frames/s).
-    #[arg(long, default_value_t = 60, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+    #[arg(long, default_value_t = RigOptions::default().frames,
+          value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
     pub frames: u64,
     /// lockstep: the threads meet before every frame and start it together (Fig. 2.8(b));
     /// free: independent threads, the cameras drift apart (Fig. 2.8(a)).
-    #[arg(long, default_value = "lockstep", value_parser = crate::common::kinds::<SyncMode>(SyncMode::NAMES))]
+    #[arg(long, default_value_t = RigOptions::default().sync,
+          value_parser = crate::common::kinds::<SyncMode>(SyncMode::NAMES))]
     pub sync: SyncMode,
     /// Image width.
-    #[arg(long, default_value_t = 640)]
+    #[arg(long, default_value_t = RigOptions::default().width)]
     pub width: usize,
     /// Image height.
-    #[arg(long, default_value_t = 480)]
+    #[arg(long, default_value_t = RigOptions::default().height)]
     pub height: usize,
     /// Radiance maps used as layer textures, in turn (.hdr/.exr/.pfm/.tif).
     #[arg(long, value_name = "FILE")]
     pub texture: Vec<PathBuf>,
     /// Time after each exposure before a camera is ready again (readout, transfer), ms.
-    #[arg(long, default_value_t = 5.0)]
+    #[arg(long, default_value_t = RigOptions::default().readout * 1e3)]
     pub readout_ms: f64,
     /// Largest random delay of an exposure start and of a readout, µs.
-    #[arg(long, default_value_t = 100.0)]
+    #[arg(long, default_value_t = RigOptions::default().jitter * 1e6)]
     pub jitter_us: f64,
     /// Also write each frame's true radiance and disparity into truth/.
     #[arg(long)]
@@ -83,22 +79,17 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         bail!("only virtual cameras are supported: add --virtual");
     }
     Outputs::new().with(&a.out, Format::Folder).check(&[])?;
-    let times = hdrkit_io::parse_times(&a.times)?;
-    let cycles = match a.mode {
-        Mode::Temporal => vec![times.clone(), times.clone()],
-        Mode::Spatial => {
-            let [short, long] = times[..] else {
-                bail!(
-                    "--mode spatial needs two times (short for the right camera, long for the left), got {}",
-                    times.len()
-                );
-            };
-            if short >= long {
-                bail!("--mode spatial: the first time ({short} s) must be the shorter one");
-            }
-            vec![vec![long], vec![short]]
-        }
+    let rig = RigOptions {
+        mode: a.mode,
+        times: a.times.0.clone(),
+        frames: a.frames,
+        sync: a.sync,
+        width: a.width,
+        height: a.height,
+        readout: a.readout_ms * 1e-3,
+        jitter: a.jitter_us * 1e-6,
     };
+    let config = rig.config()?;
     let camera = a.camera.camera("srgb")?;
     let textures = a
         .texture
@@ -106,23 +97,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         .map(|p| read_radiance(p, false))
         .collect::<Result<Vec<_>>>()?;
     let scene = Arc::new(LayeredScene::demo(a.width, a.height, &textures)?);
-    let timing = |k: u32| Timing {
-        readout: a.readout_ms * 1e-3,
-        // The second camera starts a little later and reacts a little slower, as real ones do.
-        clock_offset: k as f64 * 0.4e-3,
-        trigger_latency: 50e-6 + k as f64 * 30e-6,
-        jitter: a.jitter_us * 1e-6,
-        seed: k as u64 + 1,
-    };
-    let mut rig = vec![
-        VirtualCamera::stereo(0, camera.clone(), scene.clone(), View::Left, timing(0))?,
-        VirtualCamera::stereo(1, camera.clone(), scene.clone(), View::Right, timing(1))?,
-    ];
-    let config = CaptureConfig {
-        frames: a.frames,
-        exposures: cycles,
-        mode: a.sync,
-    };
+    let mut cameras = rig.cameras(&camera, &scene)?;
     hdrkit_io::create_output_dir(&a.out)?;
     let views = [View::Left, View::Right];
     for v in views {
@@ -136,7 +111,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
     // Frames go to disk as they are grabbed, on their camera's thread: a long capture keeps one
     // frame per camera in memory.
     let exposures: [Mutex<Vec<f64>>; 2] = Default::default();
-    let times = capture_with(&mut rig, &config, &|k, f| {
+    let times = capture_with(&mut cameras, &config, &|k, f| {
         write_frame(&a.out, views[k], &f, a.truth.then_some(&*scene))
             .map_err(|e| hdrkit_video::VideoError::Parameter(format!("{e:#}")))?;
         if let Ok(mut v) = exposures[k].lock() {
@@ -163,7 +138,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
     )?;
     let spread = times.start_spread();
     let max_spread = spread.iter().copied().fold(0.0, f64::max);
-    let tolerance = VirtualCamera::sync_tolerance(&timing(0), &timing(1));
+    let tolerance = rig.sync_tolerance();
     say(format!(
         "captured {} frames per camera ({:?}, {:?}) of {}x{} into {}; start times differ by up to {:.3} ms (lockstep tolerance {:.3} ms), last frame {:.3} ms",
         a.frames,
@@ -179,7 +154,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
     ctx.emit(json!({
         "command": "capture",
         "out": a.out,
-        "mode": format!("{:?}", a.mode).to_lowercase(),
+        "mode": a.mode.name(),
         "sync": a.sync.name(),
         "frames": a.frames,
         "max_start_spread_s": max_spread,

@@ -3,7 +3,7 @@
 use crate::common::{is_picture_file, say, Ctx};
 use anyhow::Result;
 use clap::Args as ClapArgs;
-use hdrkit_core::stats::{dynamic_range, percentiles};
+use hdrkit_core::stats::Summary;
 use serde_json::json;
 use std::path::PathBuf;
 
@@ -32,29 +32,20 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
     } else {
         None
     };
-    let (kind, values, channels, width, height, extra) = match codes {
+    let (kind, values, extra) = match codes {
         Some(c) => {
             let exif = hdrkit_io::read_exif(p).unwrap_or_default();
-            let n = c.data().len();
-            let v: Vec<f32> = (0..n).map(|i| c.data().get(i) as f32).collect();
             let extra = json!({
                 "bits": c.bits(),
                 "exposure_time": exif.exposure_time,
                 "f_number": exif.f_number,
                 "iso": exif.iso,
             });
-            (
-                format!("camera codes, {}-bit", c.bits()),
-                v,
-                c.channels(),
-                c.width(),
-                c.height(),
-                extra,
-            )
+            (format!("camera codes, {}-bit", c.bits()), c.values(), extra)
         }
         None => {
             let img = hdrkit_io::read_radiance(p)?;
-            let bad = img.data().iter().filter(|v| !v.is_finite()).count();
+            let bad = img.count_non_finite();
             if bad > 0 && !a.allow_non_finite {
                 hdrkit_io::ensure_finite(p, &img).map_err(|e| {
                     anyhow::anyhow!(
@@ -62,37 +53,21 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
                     )
                 })?;
             }
-            let (w, h, c) = (img.width(), img.height(), img.channels());
-            (
-                "radiance, 32-bit float".to_string(),
-                img.into_vec(),
-                c,
-                w,
-                h,
-                json!({ "non_finite": bad }),
-            )
+            let extra = json!({ "non_finite": bad });
+            ("radiance, 32-bit float".to_string(), img, extra)
         }
     };
+    let (width, height, channels) = (values.width(), values.height(), values.channels());
     let pixels = width * height;
-    let mut per_channel = Vec::new();
-    for c in 0..channels {
-        let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
-        for v in values
-            .iter()
-            .skip(c)
-            .step_by(channels)
-            .filter(|v| v.is_finite())
-        {
-            lo = lo.min(*v);
-            hi = hi.max(*v);
-        }
-        per_channel.push(json!({ "min": lo, "max": hi }));
-    }
-    let lum = hdrkit_core::Radiance::from_vec(width, height, channels, values)?.luminance();
-    let pct = [0.0, 1.0, 5.0, 50.0, 95.0, 99.0, 100.0];
-    let lp = percentiles(&lum, &pct).unwrap_or_default();
-    let robust = dynamic_range(&lum, 1.0, 99.0);
-    let full = dynamic_range(&lum, 0.0, 100.0);
+    let summary = Summary::of(&values);
+    let per_channel: Vec<_> = summary
+        .per_channel
+        .iter()
+        .map(|(lo, hi)| json!({ "min": lo, "max": hi }))
+        .collect();
+    let pct = Summary::PERCENTILES;
+    let lp = &summary.luminance_percentiles;
+    let (robust, full) = (summary.robust_range, summary.full_range);
     let fmt = |x: Option<(f64, f64, f64)>| {
         x.map(|(l, h, s)| format!("{s:.2} stops ({l:.4e} .. {h:.4e})"))
             .unwrap_or("n/a".into())
@@ -127,7 +102,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         "channels": channels,
         "pixels": pixels,
         "per_channel": per_channel,
-        "luminance_percentiles": pct.iter().zip(&lp).map(|(p, v)| json!({ "p": p, "value": v })).collect::<Vec<_>>(),
+        "luminance_percentiles": pct.iter().zip(lp).map(|(p, v)| json!({ "p": p, "value": v })).collect::<Vec<_>>(),
         "dynamic_range_stops": robust.map(|r| r.2),
         "dynamic_range_stops_full": full.map(|r| r.2),
         "details": extra,

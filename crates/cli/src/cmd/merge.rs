@@ -1,7 +1,9 @@
 //! `hdrkit merge`: an exposure stack to one radiance map.
 
 use crate::cmd::calibrate::{calibrate, CalibArgs, CalibrationArg};
-use crate::common::{progress_bar, read_response_for, say, Ctx, Format, Outputs, StackArgs};
+use crate::common::{
+    progress_bar, read_response_for, say, Ctx, Format, Outputs, RepeatArgs, StackArgs,
+};
 use anyhow::Result;
 use clap::Args as ClapArgs;
 use hdrkit_merge::{MergeError, MergeKind, MergeMethod, MergeOptions, UncertaintyKind};
@@ -57,11 +59,8 @@ pub struct Args {
     /// Also write a PNG marking pixels clipped in every exposure (255 clipped high, 128 black).
     #[arg(long, value_name = "PNG")]
     pub mask: Option<PathBuf>,
-    /// Benchmarking: run the merge this many times and report the median time in --json
-    /// (`timing_ms.merge`), as a peer's in-process timing would (decoding excluded).
-    #[arg(long, default_value_t = 1, value_name = "N", hide_short_help = true,
-          value_parser = clap::builder::TypedValueParser::map(clap::value_parser!(u16).range(1..=1000), usize::from))]
-    pub repeat: usize,
+    #[command(flatten)]
+    pub repeat: RepeatArgs,
     /// Write OpenEXR as 16-bit half floats instead of 32-bit floats.
     #[arg(long)]
     pub half: bool,
@@ -154,20 +153,14 @@ fn run_mertens(ctx: &Ctx, a: &Args) -> Result<()> {
     };
     let decode_ms = ms(clock);
     let bar = progress_bar(ctx, 2 * images.len() as u64, "fusing");
-    let mut runs = Vec::new();
-    let mut fused = None;
-    for _ in 0..a.repeat.max(1) {
-        let clock = Instant::now();
-        fused = Some(hdrkit_merge::fuse_mertens_images(
+    let (fused, merge_ms, _) = a.repeat.run(|| {
+        Ok(hdrkit_merge::fuse_mertens_images(
             &images,
             &hdrkit_merge::MertensParams::default(),
             &|d, _| bar.set_position(d),
-        )?);
-        runs.push(ms(clock));
-    }
+        )?)
+    })?;
     bar.finish_and_clear();
-    let fused = fused.expect("at least one run");
-    runs.sort_by(f64::total_cmp);
     if picture {
         let bytes = hdrkit_tonemap::encode_u8(&fused, hdrkit_tonemap::Encoding::Linear);
         let pic = hdrkit_core::CodeImage::from_u8(
@@ -200,7 +193,7 @@ fn run_mertens(ctx: &Ctx, a: &Args) -> Result<()> {
         "channels": fused.channels(),
         "output": a.output,
         "threads": rayon::current_num_threads(),
-        "timing_ms": { "decode": decode_ms, "merge": runs[runs.len() / 2] },
+        "timing_ms": { "decode": decode_ms, "merge": merge_ms },
     }));
     Ok(())
 }
@@ -286,17 +279,15 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
     };
     let masks = ghosts.as_ref().map(|g| g.masks.as_slice());
     let bar = progress_bar(ctx, stack.height() as u64, "merging");
-    let mut runs = Vec::new();
-    let mut result = None;
-    for _ in 0..a.repeat.max(1) {
-        let clock = Instant::now();
-        let m = hdrkit_merge::merge(&stack, &response, &method, masks, &|d, _| {
-            bar.set_position(d)
-        })?;
-        runs.push(ms(clock));
-        result = Some(m);
-    }
-    let mut merged = result.expect("at least one run");
+    let (mut merged, merge_ms, _) = a.repeat.run(|| {
+        Ok(hdrkit_merge::merge(
+            &stack,
+            &response,
+            &method,
+            masks,
+            &|d, _| bar.set_position(d),
+        )?)
+    })?;
     let photometric_report = match &photometric {
         Some(c) => {
             let rep = c.apply_radiance(&mut merged.radiance)?;
@@ -312,8 +303,6 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         }
         None => None,
     };
-    runs.sort_by(f64::total_cmp);
-    let merge_ms = runs[runs.len() / 2];
     bar.finish_and_clear();
     let clock = Instant::now();
     hdrkit_io::write_radiance_with(

@@ -138,9 +138,9 @@ pub struct DecodeArgs {
     #[arg(long, value_name = "cal.json")]
     pub calibration: Option<PathBuf>,
     /// Relative exposure of the frame against the calibration's, e.g. nd=10 or t=1/60,N=4
-    /// (e = t·(ISO/100)·gain/N²/ND).
-    #[arg(long, value_name = "SPEC", default_value = "1")]
-    pub exposure: String,
+    /// (e = t·(ISO/100)·gain/N²/ND). Default: the calibration's own exposure.
+    #[arg(long, value_name = "SPEC")]
+    pub exposure: Option<String>,
     /// The code image (PNG or TIFF, 8 or 16 bits).
     pub input: PathBuf,
     /// Output radiance map (.exr, .hdr, .pfm, .tif); invalid values are 0.
@@ -519,7 +519,11 @@ fn decode(ctx: &Ctx, a: DecodeArgs) -> Result<()> {
         .with(&a.output, Format::Radiance)
         .check(&inputs)?;
     let enc = Encoding::parse(&a.encoding)?;
-    let exposure = ph::Exposure::parse(&a.exposure)?.relative()?;
+    let exposure = match &a.exposure {
+        Some(spec) => ph::Exposure::parse(spec)?,
+        None => ph::Exposure::default(),
+    }
+    .relative()?;
     let img = hdrkit_io::read_codes(&a.input)?;
     let (out, report) = match &a.calibration {
         Some(p) => {
@@ -541,19 +545,18 @@ fn decode(ctx: &Ctx, a: DecodeArgs) -> Result<()> {
             (l, json!(rep))
         }
         None => {
-            let d = enc.decode_image(&img).with_context(|| {
-                format!(
-                    "{}: codes do not fit the {} encoding",
-                    a.input.display(),
-                    enc.name()
-                )
-            })?;
-            let mut v = d.values;
-            if exposure != 1.0 {
-                v.data_mut().iter_mut().for_each(|x| *x /= exposure as f32);
-            }
+            let d = enc
+                .decode_image(&img)
+                .with_context(|| {
+                    format!(
+                        "{}: codes do not fit the {} encoding",
+                        a.input.display(),
+                        enc.name()
+                    )
+                })?
+                .at_unit_exposure(exposure);
             (
-                v,
+                d.values,
                 json!({ "below_range": d.below_range, "saturated": d.saturated }),
             )
         }

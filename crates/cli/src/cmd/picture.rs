@@ -1,9 +1,11 @@
 //! `hdrkit picture`: pictures of radiance maps and stacks (false colour, histogram, contact sheet).
 
-use crate::common::{parse_f64_pair, read_any_image, read_radiance, say, Ctx, Format, Outputs};
+use crate::common::{
+    parse_f64_pair, read_any_image, read_radiance, say, Ctx, Format, Outputs, Pair,
+};
 use anyhow::Result;
 use clap::{Args as ClapArgs, Subcommand};
-use hdrkit_core::{CodeImage, Radiance};
+use hdrkit_core::Radiance;
 use hdrkit_viz as viz;
 use serde_json::json;
 use std::path::{Path, PathBuf};
@@ -71,7 +73,7 @@ pub struct FalseColourArgs {
     #[arg(long, value_name = "LOW,HIGH", value_parser = parse_f64_pair)]
     pub range: Option<(f64, f64)>,
     /// Unit written on the colour bar (e.g. cd/m2 for calibrated maps).
-    #[arg(long, default_value = "relative")]
+    #[arg(long, default_value_t = viz::FalseColourOptions::default().unit)]
     pub unit: String,
     /// Label the bar in stops instead of powers of ten.
     #[arg(long)]
@@ -87,7 +89,7 @@ pub struct FalseColourArgs {
 #[derive(ClapArgs, Debug)]
 pub struct HistogramArgs {
     /// Bins per stop.
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = viz::HistogramOptions::default().bins_per_stop)]
     pub bins_per_stop: u32,
     /// Luminance at 0 stops (default: the median of positive luminance).
     #[arg(long)]
@@ -102,8 +104,8 @@ pub struct HistogramArgs {
     #[arg(long)]
     pub counts: bool,
     /// Percentiles marked and used for the dynamic range.
-    #[arg(long, default_value = "0.1,99.9", value_name = "LOW,HIGH", value_parser = parse_f64_pair)]
-    pub percentiles: (f64, f64),
+    #[arg(long, default_value_t = viz::HistogramOptions::default().percentiles.into(), value_name = "LOW,HIGH")]
+    pub percentiles: Pair,
     #[command(flatten)]
     pub io: MapIo,
 }
@@ -116,7 +118,7 @@ pub struct ContactArgs {
     #[arg(long, value_name = "FILE")]
     pub result: Option<PathBuf>,
     /// Longest side of a thumbnail in pixels.
-    #[arg(long, default_value_t = 160)]
+    #[arg(long, default_value_t = viz::ContactOptions::default().thumb)]
     pub thumb: u32,
     /// Thumbnail columns (default: about the square root of the frame count).
     #[arg(long)]
@@ -157,16 +159,6 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
 }
 
 fn false_colour(ctx: &Ctx, a: FalseColourArgs) -> Result<()> {
-    if let Some((lo, hi)) = a.range {
-        if !(lo > 0.0 && hi > lo && hi.is_finite()) {
-            anyhow::bail!("--range must satisfy 0 < LOW < HIGH, got {lo},{hi}");
-        }
-    }
-    if let Some(c) = a.contours {
-        if !(c > 0.0 && c.is_finite()) {
-            anyhow::bail!("--contours must be a positive number of stops, got {c}");
-        }
-    }
     let img = a.io.read()?;
     let defaults = viz::FalseColourOptions::default();
     let opts = viz::FalseColourOptions {
@@ -196,9 +188,6 @@ fn false_colour(ctx: &Ctx, a: FalseColourArgs) -> Result<()> {
 }
 
 fn histogram(ctx: &Ctx, a: HistogramArgs) -> Result<()> {
-    if !(1..=64).contains(&a.bins_per_stop) {
-        anyhow::bail!("--bins-per-stop must be in 1..=64, got {}", a.bins_per_stop);
-    }
     let img = a.io.read()?;
     let opts = viz::HistogramOptions {
         bins_per_stop: a.bins_per_stop,
@@ -213,7 +202,7 @@ fn histogram(ctx: &Ctx, a: HistogramArgs) -> Result<()> {
             viz::HistogramY::Fraction
         },
         log_y: a.log_y,
-        percentiles: a.percentiles,
+        percentiles: (a.percentiles.0, a.percentiles.1),
         title: a.io.title.clone(),
         ..Default::default()
     };
@@ -234,28 +223,6 @@ fn histogram(ctx: &Ctx, a: HistogramArgs) -> Result<()> {
         "histogram": hist,
     }));
     Ok(())
-}
-
-/// A picture file as an 8-bit RGB thumbnail source (16-bit codes keep their top 8 bits).
-fn to_rgb8(c: &CodeImage) -> Result<viz::RgbImage> {
-    let shift = c.bits().saturating_sub(8);
-    let (w, h, ch) = (c.width(), c.height(), c.channels());
-    let mut out = Vec::with_capacity(w * h * 3);
-    for p in 0..w * h {
-        for k in 0..3 {
-            let idx = p * ch + if ch >= 3 { k } else { 0 };
-            out.push((c.data().get(idx) >> shift).min(255) as u8);
-        }
-    }
-    viz::RgbImage::from_raw(w as u32, h as u32, out)
-        .ok_or_else(|| anyhow::anyhow!("picture buffer size"))
-}
-
-fn radiance_to_rgb8(img: &Radiance) -> Result<viz::RgbImage> {
-    let (mapped, _) = hdrkit_tonemap::reinhard_global(img, &Default::default());
-    let bytes = hdrkit_tonemap::encode_u8(&mapped, hdrkit_tonemap::Encoding::Srgb);
-    let code = CodeImage::from_u8(img.width(), img.height(), img.channels(), bytes)?;
-    to_rgb8(&code)
 }
 
 fn contact_sheet(ctx: &Ctx, a: ContactArgs) -> Result<()> {
@@ -283,28 +250,19 @@ fn contact_sheet(ctx: &Ctx, a: ContactArgs) -> Result<()> {
                 .map(|n| n.to_string_lossy().into_owned())
                 .unwrap_or_default(),
         };
-        thumbs.push((label, to_rgb8(&codes)?));
+        thumbs.push((label, viz::rgb8_of_codes(&codes)?));
     }
     let result = match &a.result {
         None => None,
         Some(p) => {
             let loaded = read_any_image(p, false)?;
             let img = if loaded.is_picture() {
-                let bytes = loaded
-                    .img
-                    .data()
-                    .iter()
-                    .map(|v| (v * 255.0).round() as u8)
-                    .collect();
-                let code = CodeImage::from_u8(
-                    loaded.img.width(),
-                    loaded.img.height(),
-                    loaded.img.channels(),
-                    bytes,
-                )?;
-                to_rgb8(&code)?
+                viz::rgb8_of_unit(&loaded.img)?
             } else {
-                radiance_to_rgb8(&loaded.img)?
+                let reinhard = hdrkit_tonemap::Operator::Reinhard(Default::default());
+                let shown = hdrkit_tonemap::tonemap(&loaded.img, &reinhard, None)
+                    .map_err(crate::common::tonemap_error)?;
+                viz::rgb8_of_codes(&shown.encode(8).map_err(crate::common::tonemap_error)?)?
             };
             let name = p
                 .file_name()

@@ -1,9 +1,9 @@
 //! `hdrkit polar`: polarization cameras — angle planes, Stokes maps, single-shot HDR, dynamic range.
 
-use crate::common::{is_png, parse_f64_pair, say, Ctx, Format, Outputs};
+use crate::common::{is_png, say, Ctx, Format, Outputs, Pair};
 use anyhow::Result;
-use clap::{Args as ClapArgs, Subcommand, ValueEnum};
-use hdrkit_core::{CodeData, CodeImage, Image, Radiance, Response};
+use clap::{Args as ClapArgs, Subcommand};
+use hdrkit_core::{CodeImage, Radiance, Response};
 use hdrkit_polar as pol;
 use serde_json::json;
 use std::path::{Path, PathBuf};
@@ -99,59 +99,48 @@ impl PolarInput {
             .map_err(|e| anyhow::anyhow!("--layout {}: {e}", self.fmt.layout))
     }
 
-    /// The mosaic file, when one was given.
-    fn mosaic(&self) -> Result<Option<CodeImage>> {
+    /// The shot: one mosaic file with its layout, or four per-angle files.
+    fn shot(&self) -> Result<pol::Shot> {
         match self.inputs.len() {
-            1 => Ok(Some(pol::read_mosaic(&self.inputs[0], &self.format())?)),
-            4 => Ok(None),
+            1 => Ok(pol::Shot::Mosaic(
+                pol::read_mosaic(&self.inputs[0], &self.format())?,
+                self.layout()?,
+            )),
+            4 => {
+                let p: Vec<&Path> = self.inputs.iter().map(PathBuf::as_path).collect();
+                Ok(pol::Shot::Planes(pol::read_angle_set(
+                    [p[0], p[1], p[2], p[3]],
+                    &self.format(),
+                )?))
+            }
             n => anyhow::bail!(
                 "give one mosaic or four per-angle images (0°, 45°, 90°, 135°), not {n} files"
             ),
         }
     }
 
+    /// A library error about `shot`, naming the mosaic file it came from.
+    fn about(&self, shot: &pol::Shot, e: pol::PolarError) -> anyhow::Error {
+        match shot {
+            pol::Shot::Mosaic(..) => anyhow::anyhow!("{}: {e}", self.inputs[0].display()),
+            pol::Shot::Planes(_) => e.into(),
+        }
+    }
+
     /// One code sample per angle per calculation unit (colour: each plane still Bayer).
     fn codes(&self) -> Result<pol::AngleCodes> {
-        Ok(match self.mosaic()? {
-            Some(m) => pol::split_superpixel(&m, &self.layout()?)
-                .map_err(|e| anyhow::anyhow!("{}: {e}", self.inputs[0].display()))?,
-            None => {
-                let p: Vec<&Path> = self.inputs.iter().map(PathBuf::as_path).collect();
-                pol::read_angle_set([p[0], p[1], p[2], p[3]], &self.format())?
-            }
-        })
+        let shot = self.shot()?;
+        shot.codes().map_err(|e| self.about(&shot, e))
     }
 
-    /// Linear angle planes (code values) and the codes' bit depth, reading each file once:
-    /// super-pixel or bilinear for mono mosaics; colour planes demosaiced to RGB.
-    fn planes(&self, bilinear: bool) -> Result<(pol::AngleRadiance, u8)> {
-        if bilinear {
-            if self.fmt.colour.is_some() {
-                anyhow::bail!("--demosaic bilinear is for mono mosaics; colour planes are demosaiced by their Bayer pattern");
-            }
-            let m = self.mosaic()?.ok_or_else(|| {
-                anyhow::anyhow!("--demosaic bilinear needs one mosaic, not per-angle images")
-            })?;
-            let planes = pol::demosaic_bilinear(&m, &self.layout()?)
-                .map_err(|e| anyhow::anyhow!("{}: {e}", self.inputs[0].display()))?;
-            return Ok((planes, m.bits()));
-        }
-        let codes = self.codes()?;
-        let planes = match self.fmt.colour {
-            Some(p) => pol::demosaic_angle_bayer(&codes, p)?,
-            None => pol::codes_to_radiance(&codes, None)?,
-        };
-        Ok((planes, codes.bits()))
+    /// Linear angle planes (code values) and the codes' bit depth, reading each file once.
+    fn planes(&self, demosaic: pol::Demosaic) -> Result<(pol::AngleRadiance, u8)> {
+        let shot = self.shot()?;
+        let planes = shot
+            .planes(demosaic, self.fmt.colour)
+            .map_err(|e| self.about(&shot, e))?;
+        Ok((planes, shot.bits()))
     }
-}
-
-/// How angle planes are formed from a mosaic.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum Demosaic {
-    /// One sample per angle per 2x2 cell (half resolution, no interpolation).
-    Superpixel,
-    /// Full resolution, each angle interpolated from its neighbours.
-    Bilinear,
 }
 
 /// `polar split`.
@@ -159,9 +148,10 @@ pub enum Demosaic {
 pub struct SplitArgs {
     #[command(flatten)]
     pub input: PolarInput,
-    /// Angle planes from a mono mosaic.
-    #[arg(long, value_enum, default_value_t = Demosaic::Superpixel)]
-    pub demosaic: Demosaic,
+    /// Angle planes from a mono mosaic: superpixel (one sample per angle per 2x2 cell, half
+    /// resolution; the default) or bilinear (full resolution, interpolated).
+    #[arg(long, value_parser = crate::common::kinds::<pol::Demosaic>(pol::Demosaic::NAMES))]
+    pub demosaic: Option<pol::Demosaic>,
     /// Output prefix: writes PREFIX_000.png, PREFIX_045.png, PREFIX_090.png, PREFIX_135.png.
     #[arg(short, long, value_name = "PREFIX")]
     pub output: PathBuf,
@@ -172,9 +162,10 @@ pub struct SplitArgs {
 pub struct StokesArgs {
     #[command(flatten)]
     pub input: PolarInput,
-    /// Angle planes from a mono mosaic.
-    #[arg(long, value_enum, default_value_t = Demosaic::Superpixel)]
-    pub demosaic: Demosaic,
+    /// Angle planes from a mono mosaic: superpixel (one sample per angle per 2x2 cell, half
+    /// resolution; the default) or bilinear (full resolution, interpolated).
+    #[arg(long, value_parser = crate::common::kinds::<pol::Demosaic>(pol::Demosaic::NAMES))]
+    pub demosaic: Option<pol::Demosaic>,
     /// Inverse response CSV: Stokes of linear irradiance instead of raw codes.
     #[arg(long, value_name = "CSV")]
     pub response: Option<PathBuf>,
@@ -188,7 +179,7 @@ pub struct StokesArgs {
     #[arg(long, value_name = "FILE")]
     pub aop: Option<PathBuf>,
     /// DoP shown at full scale in the pictures (natural scenes: 0.3-0.5 shows more).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = pol::DopPictureOptions::default().max_dop)]
     pub max_dop: f32,
     /// Colour input: one set of maps from the luminance instead of one per channel.
     #[arg(long)]
@@ -208,14 +199,14 @@ pub struct HdrArgs {
     pub t0: f64,
     /// Estimate: eq16 (pair sums, independent of d and θ; the default), eq13 (each pixel at its
     /// Eq. 7 exposure), hybrid (eq13 where all four are well exposed, else eq16).
-    #[arg(long, default_value = "eq16", value_parser = parse_method)]
+    #[arg(long, default_value_t = pol::HdrParams::default().method, value_parser = parse_method)]
     pub method: pol::HdrMethod,
     /// σ of the Gaussian weight on normalised codes.
-    #[arg(long, default_value_t = 0.2)]
+    #[arg(long, default_value_t = pol::HdrParams::default().sigma)]
     pub sigma: f64,
     /// Normalised code band that counts as well exposed.
-    #[arg(long, default_value = "0.05,0.95", value_parser = parse_f64_pair)]
-    pub well_exposed: (f64, f64),
+    #[arg(long, value_name = "LOW,HIGH", default_value_t = pol::HdrParams::default().well_exposed.into())]
+    pub well_exposed: Pair,
     /// Sample weights: exposure (the paper's Gaussian of the code × the pixel's exposure tᵢ/t₀;
     /// the default: it reaches Eq. 9's range in the shadows, where a brighter pixel is worth more),
     /// seed (the paper's Gaussian alone, as Eq. 13 states it), or noise (inverse variance under
@@ -235,10 +226,10 @@ pub struct HdrArgs {
     #[arg(long)]
     pub no_fill: bool,
     /// σ of the polarization fill in units (0..=64; reach further comes from coarser levels).
-    #[arg(long, default_value_t = 2.0)]
+    #[arg(long, default_value_t = pol::FillParams::default().sigma, conflicts_with = "no_fill")]
     pub fill_sigma: f64,
     /// Smallest confidence (Gaussian mass on determined units, 0..1) a filled value needs.
-    #[arg(long, default_value_t = 0.05)]
+    #[arg(long, default_value_t = pol::FillParams::default().min_confidence, conflicts_with = "no_fill")]
     pub fill_min_confidence: f64,
     /// Also write the DoP (.png picture, or a radiance file of values).
     #[arg(long, value_name = "FILE")]
@@ -264,12 +255,12 @@ pub struct DrTableArgs {
     #[arg(
         long,
         value_delimiter = ',',
-        default_value = "0.2,0.5,0.8",
+        default_values_t = pol::TABLE_I_DOPS,
         allow_hyphen_values = true
     )]
     pub dop: Vec<f64>,
     /// Bit depth of the camera (the base range is 20·log10(2^bits − 1) dB).
-    #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u8).range(1..=32))]
+    #[arg(long, default_value_t = pol::TABLE_I_BITS, value_parser = clap::value_parser!(u8).range(1..=32))]
     pub bits: u8,
 }
 
@@ -326,28 +317,6 @@ fn map_format(p: &Path) -> Format {
     }
 }
 
-/// Rounds linear code values back to codes of `bits` (for writing planes as images).
-fn to_codes(img: &Radiance, bits: u8) -> Result<CodeImage> {
-    let top = ((1u32 << bits) - 1) as f32;
-    let v: Vec<u16> = img
-        .data()
-        .iter()
-        .map(|x| x.round().clamp(0.0, top) as u16)
-        .collect();
-    let data = if bits <= 8 {
-        CodeData::U8(v.into_iter().map(|c| c as u8).collect())
-    } else {
-        CodeData::U16(v)
-    };
-    Ok(CodeImage::new(
-        img.width(),
-        img.height(),
-        img.channels(),
-        bits,
-        data,
-    )?)
-}
-
 fn split(ctx: &Ctx, a: SplitArgs) -> Result<()> {
     let paths: Vec<PathBuf> = pol::ANGLES_DEG
         .iter()
@@ -373,10 +342,10 @@ fn split(ctx: &Ctx, a: SplitArgs) -> Result<()> {
         .iter()
         .fold(Outputs::new(), |o, p| o.with(p, Format::Png))
         .check(&a.input.inputs)?;
-    let (planes, bits) = a.input.planes(a.demosaic == Demosaic::Bilinear)?;
+    let (planes, bits) = a.input.planes(a.demosaic.unwrap_or_default())?;
     let mut written = Vec::new();
     for (plane, path) in planes.planes().iter().zip(paths) {
-        hdrkit_io::write_codes(&path, &to_codes(plane, bits)?)?;
+        hdrkit_io::write_codes(&path, &CodeImage::quantize(plane, bits)?)?;
         written.push(path);
     }
     say(format!(
@@ -388,7 +357,7 @@ fn split(ctx: &Ctx, a: SplitArgs) -> Result<()> {
     ));
     ctx.emit(json!({
         "command": "polar split",
-        "demosaic": format!("{:?}", a.demosaic).to_lowercase(),
+        "demosaic": a.demosaic.unwrap_or_default().name(),
         "width": planes.width(),
         "height": planes.height(),
         "channels": planes.channels(),
@@ -396,12 +365,6 @@ fn split(ctx: &Ctx, a: SplitArgs) -> Result<()> {
         "outputs": written,
     }));
     Ok(())
-}
-
-/// A response table as f32, resampled to `bits`, for codes of one channel.
-fn response_lut(path: &Path, bits: u8) -> Result<Vec<f32>> {
-    let r = hdrkit_io::read_response(path)?.resample(bits)?;
-    Ok(r.channel(0).iter().map(|&v| v as f32).collect())
 }
 
 fn write_dop_aop(
@@ -436,7 +399,7 @@ fn write_dop_aop(
             )?;
             hdrkit_io::write_atomic_bytes(p, &hdrkit_viz::encode_png(&pic)?)?;
         } else {
-            hdrkit_io::write_radiance(p, &maps.aop.map(|v| v.to_degrees()))?;
+            hdrkit_io::write_radiance(p, &maps.aop_degrees())?;
         }
         say(format!("wrote {}", p.display()));
     }
@@ -458,23 +421,10 @@ fn stokes(ctx: &Ctx, a: StokesArgs) -> Result<()> {
     if !(a.max_dop > 0.0 && a.max_dop <= 1.0) {
         anyhow::bail!("--max-dop must be in (0, 1], got {}", a.max_dop);
     }
-    let (mut planes, bits) = a.input.planes(a.demosaic == Demosaic::Bilinear)?;
-    let top = ((1u32 << bits) - 1) as f32;
-    let mut clip = top;
+    let (mut planes, bits) = a.input.planes(a.demosaic.unwrap_or_default())?;
+    let mut clip = ((1u32 << bits) - 1) as f32;
     if let Some(r) = &a.response {
-        let lut = response_lut(r, bits)?;
-        clip = lut[lut.len() - 1];
-        let lin = |img: &Radiance| {
-            img.map(|&v| {
-                let x = v.clamp(0.0, top);
-                // Interpolated codes (demosaicing) interpolate the table too.
-                let (i, f) = (x.floor() as usize, x - x.floor());
-                let j = (i + 1).min(lut.len() - 1);
-                lut[i] + f * (lut[j] - lut[i])
-            })
-        };
-        let p = planes.planes();
-        planes = pol::AngleRadiance::new([lin(&p[0]), lin(&p[1]), lin(&p[2]), lin(&p[3])])?;
+        (planes, clip) = pol::linearise_planes(&planes, bits, &hdrkit_io::read_response(r)?)?;
     }
     let luminance = a.luminance && planes.channels() == 3;
     let maps = pol::stokes(
@@ -574,10 +524,7 @@ fn hdr(ctx: &Ctx, a: HdrArgs) -> Result<()> {
             a.t0
         );
     }
-    let shot = match a.input.mosaic()? {
-        Some(m) => pol::Shot::Mosaic(m, a.input.layout()?),
-        None => pol::Shot::Planes(a.input.codes()?),
-    };
+    let shot = a.input.shot()?;
     let colour = a.input.fmt.colour;
     let bits = shot.bits();
     let channels = shot.response_channels(colour);
@@ -602,14 +549,12 @@ fn hdr(ctx: &Ctx, a: HdrArgs) -> Result<()> {
         ..Default::default()
     };
     let pol::ShotHdr { hdr: res, radiance } =
-        pol::single_shot_hdr(&shot, colour, a.t0, &response, &params).map_err(|e| match shot {
-            pol::Shot::Mosaic(..) => anyhow::anyhow!("{}: {e}", a.input.inputs[0].display()),
-            pol::Shot::Planes(_) => e.into(),
-        })?;
+        pol::single_shot_hdr(&shot, colour, a.t0, &response, &params)
+            .map_err(|e| a.input.about(&shot, e))?;
     hdrkit_io::write_radiance(&a.output, &radiance)?;
     say(format!("wrote {}", a.output.display()));
     if a.dop.is_some() || a.aop.is_some() {
-        let maps = unit_maps(&res)?;
+        let maps = pol::hdr_polarization_maps(&res)?;
         write_dop_aop(&maps, a.dop.as_deref(), a.aop.as_deref(), 1.0)?;
     }
     if let Some(p) = &a.weight {
@@ -617,17 +562,7 @@ fn hdr(ctx: &Ctx, a: HdrArgs) -> Result<()> {
         say(format!("wrote {}", p.display()));
     }
     if let Some(p) = &a.validity {
-        let v: Vec<u8> = res
-            .validity
-            .data()
-            .iter()
-            .map(|&f| match f {
-                pol::VALID => 255,
-                pol::CLIPPED_HIGH => 128,
-                _ => 0,
-            })
-            .collect();
-        hdrkit_io::write_png8(p, res.validity.width(), res.validity.height(), 1, &v)?;
+        hdrkit_io::write_codes(p, &pol::validity_picture(&res)?)?;
         say(format!("wrote {}", p.display()));
     }
     let r = &res.report;
@@ -663,39 +598,6 @@ fn hdr(ctx: &Ctx, a: HdrArgs) -> Result<()> {
         "output": a.output,
     }));
     Ok(())
-}
-
-/// The reconstruction's DoP/AoP as one-channel maps for the pictures (green of colour maps).
-fn unit_maps(res: &pol::HdrResult) -> Result<pol::StokesMaps> {
-    let pick = |m: &Image<f32>| -> Result<Radiance> {
-        let c = m.channels();
-        let k = if c == 3 { 1 } else { 0 };
-        let v: Vec<f32> = m.data().iter().skip(k).step_by(c).copied().collect();
-        Ok(Radiance::from_vec(m.width(), m.height(), 1, v)?)
-    };
-    let (dop, aop) = (pick(&res.dop)?, pick(&res.aop)?);
-    let zero = dop.map(|_| 0.0);
-    let flags = res
-        .validity
-        .data()
-        .iter()
-        .map(|&f| {
-            if f == pol::VALID {
-                0
-            } else {
-                pol::FLAG_CLIPPED
-            }
-        })
-        .collect();
-    Ok(pol::StokesMaps {
-        s0: zero.clone(),
-        s1: zero.clone(),
-        s2: zero.clone(),
-        dop,
-        aop,
-        residual: zero,
-        flags,
-    })
 }
 
 fn dr_table(ctx: &Ctx, a: DrTableArgs) -> Result<()> {

@@ -3,7 +3,7 @@
 use crate::common::{read_radiance, say, CameraArgs, Ctx, Format, Outputs};
 use anyhow::Result;
 use clap::Args as ClapArgs;
-use hdrkit_simulate::{auto_times, Bracketing, Scene};
+use hdrkit_simulate::{auto_times, Bracketing, RenderSize, Scene, DEFAULT_EXPOSURES};
 use serde_json::json;
 use std::path::PathBuf;
 
@@ -18,23 +18,23 @@ use std::path::PathBuf;
 #[derive(ClapArgs, Debug)]
 pub struct Args {
     /// Built-in scene: window (interior + sunlit window, ~7.5 decades), ramp (log ramp, 6 decades), chart (patches).
-    #[arg(long, default_value = "window", conflicts_with = "radiance")]
-    pub scene: String,
+    #[arg(long, default_value_t = Scene::default(), conflicts_with = "radiance")]
+    pub scene: Scene,
     /// Use this radiance map (.hdr/.exr/.pfm/.tif) instead of a built-in scene.
     #[arg(long, value_name = "FILE")]
     pub radiance: Option<PathBuf>,
     /// Width of a built-in scene.
-    #[arg(long, default_value_t = 640)]
+    #[arg(long, default_value_t = RenderSize::default().width, conflicts_with = "radiance")]
     pub width: usize,
     /// Height of a built-in scene.
-    #[arg(long, default_value_t = 480)]
+    #[arg(long, default_value_t = RenderSize::default().height, conflicts_with = "radiance")]
     pub height: usize,
     /// Channels of a built-in scene (1 or 3).
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = RenderSize::default().channels, conflicts_with = "radiance")]
     pub channels: usize,
     /// Number of exposures (1..=64), chosen automatically to bracket the scene (equal steps in
     /// stops).
-    #[arg(long, default_value_t = 7, value_parser = clap::builder::TypedValueParser::map(clap::value_parser!(u16).range(1..=64), usize::from))]
+    #[arg(long, default_value_t = DEFAULT_EXPOSURES, conflicts_with = "times", value_parser = clap::builder::TypedValueParser::map(clap::value_parser!(u16).range(1..=64), usize::from))]
     pub frames: usize,
     /// Explicit exposure times in seconds instead of --frames (fractions allowed).
     #[arg(long, value_name = "T1,T2,...")]
@@ -52,7 +52,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         .check(&a.radiance.iter().cloned().collect::<Vec<_>>())?;
     let radiance = match &a.radiance {
         Some(p) => read_radiance(p, false)?,
-        None => Scene::parse(&a.scene)?.render(a.width, a.height, a.channels)?,
+        None => a.scene.render(a.width, a.height, a.channels)?,
     };
     let camera = a.camera.camera("srgb")?;
     let times = match &a.times {

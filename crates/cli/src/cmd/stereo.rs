@@ -59,10 +59,10 @@ pub struct TemporalArgs {
     #[arg(long)]
     pub no_motion: bool,
     /// Block size of the motion estimation, pixels.
-    #[arg(long, default_value_t = 16)]
+    #[arg(long, default_value_t = hdrkit_stereo::MotionParams::default().block, conflicts_with = "no_motion")]
     pub block: usize,
     /// Motion search radius, pixels (both axes).
-    #[arg(long, default_value_t = 16)]
+    #[arg(long, default_value_t = hdrkit_stereo::MotionParams::default().search, conflicts_with = "no_motion")]
     pub search: u32,
     /// Exposures per cycle; frame i must have the time of frame i mod N (default: the
     /// period the times show).
@@ -135,7 +135,7 @@ pub struct StereoIo {
     #[arg(long, value_name = "FILE|DIR")]
     pub preview: Option<PathBuf>,
     /// Frames per second of the preview video.
-    #[arg(long, default_value_t = 30.0)]
+    #[arg(long, default_value_t = hdrkit_video::DEFAULT_PREVIEW_FPS, requires = "preview")]
     pub fps: f64,
     /// Replace existing outputs.
     #[arg(long)]
@@ -179,10 +179,10 @@ pub struct SpatialArgs {
     #[arg(long)]
     pub exhaustive: bool,
     /// Largest disparity searched, pixels.
-    #[arg(long, default_value_t = 50)]
+    #[arg(long, default_value_t = SpatialParams::default().max_disparity)]
     pub max_disparity: u32,
     /// Vertical tolerance, ± pixels.
-    #[arg(long, default_value_t = 2)]
+    #[arg(long, default_value_t = SpatialParams::default().vertical)]
     pub vertical: u32,
     /// Also write the disparity maps into DIR/disparity/: VIEW_NNNNN.pfm (pixels, float; NaN
     /// where a region keeps its own data) and VIEW_NNNNN.png (viridis from 0 to the first frame's
@@ -412,8 +412,7 @@ fn spatial(ctx: &Ctx, a: SpatialArgs) -> Result<()> {
                 let stem = disparity_dir.join(format!("{name}_{i:05}"));
                 hdrkit_io::write_radiance(&stem.with_extension("pfm"), d)?;
                 let path = stem.with_extension("png");
-                let scale = *disparity_scale
-                    .get_or_insert_with(|| d.data().iter().copied().fold(1.0, f32::max));
+                let scale = *disparity_scale.get_or_insert_with(|| hdrkit_viz::disparity_scale(d));
                 hdrkit_io::write_codes(&path, &hdrkit_viz::disparity_picture(d, scale)?)?;
             }
         }

@@ -1,13 +1,12 @@
 //! `hdrkit tonemap`: a radiance map to an 8- or 16-bit picture.
 
-use crate::common::{kinds, read_radiance, say, Ctx, Format, Outputs};
+use crate::common::{kinds, read_radiance, say, Ctx, Format, Outputs, RepeatArgs};
 use anyhow::Result;
 use clap::Args as ClapArgs;
 use hdrkit_tonemap as tm;
 use hdrkit_tonemap::{Encoding, Operator, OperatorKind, Report, ToneOptions};
 use serde_json::{json, Value};
 use std::path::PathBuf;
-use std::time::Instant;
 
 /// Tone map a radiance map (.hdr, .exr, .pfm, float .tif) to a PNG or TIFF picture
 ///
@@ -105,10 +104,8 @@ pub struct Args {
     /// Bits per sample of the picture (16: PNG or TIFF).
     #[arg(long, default_value_t = tm::DEFAULT_DEPTH, value_parser = parse_depth)]
     pub depth: u8,
-    /// Run the operator N times and report the median time (for benchmarks).
-    #[arg(long, default_value_t = 1, value_name = "N",
-          value_parser = clap::builder::TypedValueParser::map(clap::value_parser!(u16).range(1..=1000), usize::from))]
-    pub repeat: usize,
+    #[command(flatten)]
+    pub repeat: RepeatArgs,
     /// Treat NaN/Inf input values as 0 instead of failing.
     #[arg(long)]
     pub allow_non_finite: bool,
@@ -216,16 +213,9 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
     let kind = a.operator.unwrap_or_default();
     let (operator, display) = resolve(&a, kind)?;
     let img = read_radiance(&a.input, a.allow_non_finite)?;
-    let mut times = Vec::new();
-    let mut mapped = None;
-    for _ in 0..a.repeat.max(1) {
-        let clock = Instant::now();
-        let m = tm::tonemap(&img, &operator, display)?;
-        times.push(clock.elapsed().as_secs_f64() * 1e3);
-        mapped = Some(m);
-    }
-    let mapped = mapped.expect("at least one run");
-    times.sort_by(f64::total_cmp);
+    let (mapped, tonemap_ms, runs) = a
+        .repeat
+        .run(|| Ok(tm::tonemap(&img, &operator, display)?))?;
     let picture = mapped.encode(a.depth)?;
     let (w, h) = (picture.width(), picture.height());
     hdrkit_io::write_codes(&a.output, &picture)?;
@@ -245,7 +235,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         "depth": a.depth,
         "encoding": format!("{:?}", mapped.encoding).to_lowercase(),
         "parameters": figures(&operator, &mapped.report),
-        "timing_ms": { "tonemap": times[times.len() / 2], "runs": times.len() },
+        "timing_ms": { "tonemap": tonemap_ms, "runs": runs },
     }));
     Ok(())
 }

@@ -72,7 +72,7 @@ pub struct PreviewArgs {
     #[arg(short, long)]
     pub out: PathBuf,
     /// Frames per second of the .mp4.
-    #[arg(long, default_value_t = 30.0)]
+    #[arg(long, default_value_t = hdrkit_video::DEFAULT_PREVIEW_FPS)]
     pub fps: f64,
     /// Exposure compensation in stops, after metering (default 0; exposure only).
     #[arg(long, allow_hyphen_values = true)]
@@ -174,9 +174,9 @@ fn info(ctx: &Ctx, a: InfoArgs) -> Result<()> {
                 shape.unwrap().2
             );
         }
-        for &v in f.data().iter().filter(|v| v.is_finite() && **v > 0.0) {
-            lo = lo.min(v);
-            hi = hi.max(v);
+        if let Some((l, h)) = hdrkit_core::stats::positive_range(f.data()) {
+            lo = lo.min(l);
+            hi = hi.max(h);
         }
         frames += 1;
     }
