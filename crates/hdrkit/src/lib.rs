@@ -12,7 +12,7 @@
 //! | merge | [`merge`] | noise-optimal (the default), Debevec and Robertson merges behind one entry ([`merge::merge`]), fused passes with lookup tables; Mertens exposure fusion |
 //! | align | [`align`] | median-threshold-bitmap alignment, ghost masks |
 //! | tone map | [`tonemap`] | nine operators — Reinhard 2002 global and local, Reinhard–Devlin 2005, Drago 2003, Mantiuk 2006, the retina model, CLAHE, plain exposure, min–max gamma — and sRGB/gamma encoding |
-//! | evaluate | [`evaluate`] | re-exposure, leave-one-out exposure prediction |
+//! | evaluate | [`evaluate`] | re-exposure, leave-one-out exposure prediction, the image comparison protocol |
 //! | photometric | [`photometric`] | sensor encodings, ND/mixed exposures, absolute cd/m² scale, log/linear/gamma fits, calibration files |
 //! | polarization | [`polar`] | mosaics, Stokes/DoP/AoP, equivalent exposures, single-shot HDR, simulated mosaics |
 //! | stereo HDR video | [`stereo`] | spatial mode (exposure-aware disparity, region classes, propagation into clipped regions, over-segmentation, hat-weighted merge), temporal mode (motion-compensated exposure cycles), the exposure-pair study |
