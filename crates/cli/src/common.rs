@@ -404,6 +404,28 @@ pub fn parse_f64_pair(s: &str) -> std::result::Result<(f64, f64), String> {
     Ok((p(a)?, p(b)?))
 }
 
+/// A `LOW,HIGH` option value whose default is a library's `(f64, f64)`: clap shows that default
+/// through `Display` (`1,99`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct F64Pair(pub f64, pub f64);
+
+impl From<(f64, f64)> for F64Pair {
+    fn from((low, high): (f64, f64)) -> Self {
+        F64Pair(low, high)
+    }
+}
+
+impl std::fmt::Display for F64Pair {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{},{}", self.0, self.1)
+    }
+}
+
+/// [`parse_f64_pair`] into an [`F64Pair`].
+pub fn parse_pair(s: &str) -> std::result::Result<F64Pair, String> {
+    parse_f64_pair(s).map(F64Pair::from)
+}
+
 /// The file name's extension, lower-case ("" when there is none).
 pub fn extension(p: &Path) -> String {
     p.extension()
