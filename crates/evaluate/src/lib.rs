@@ -12,6 +12,8 @@
 //!   radiance): which metrics of `hdrkit-metrics` by default, pictures through a display model,
 //!   an exposure fit, absolute scaling for PU21 and ColorVideoVDP, one [`CompareReport`].
 //!
+//! - [`ViewMetric`]: the stereo seed's score of an HDR view on its HDR display (PU21).
+//!
 //! Features: `serde` (`Serialize` on the compare report), `cvvdp` (ColorVideoVDP in
 //! [`compare`]).
 #![deny(missing_docs)]
@@ -21,6 +23,7 @@ mod check;
 mod compare;
 mod error;
 mod reexpose;
+mod view_score;
 
 pub use check::{check_stack, compare_codes, HeldOut, Prediction, WellExposed};
 pub use compare::{
@@ -30,3 +33,4 @@ pub use compare::{
 };
 pub use error::{EvaluateError, Result};
 pub use reexpose::{reexpose, Reexposer};
+pub use view_score::ViewMetric;

@@ -4,8 +4,9 @@
 
 use crate::common::{progress_bar, say, Ctx};
 use anyhow::{bail, Context, Result};
-use clap::{Args as ClapArgs, Subcommand, ValueEnum};
+use clap::{Args as ClapArgs, Subcommand};
 use hdrkit_core::{CodeImage, Radiance, Response};
+use hdrkit_evaluate::ViewMetric;
 use hdrkit_stereo::spatial::{spatial_hdr, Segmentation, SpatialParams};
 use hdrkit_stereo::Cost;
 use hdrkit_video::{
@@ -81,20 +82,12 @@ pub struct PairsArgs {
     pub reference: Option<PathBuf>,
     /// Score: PU21-SSIM or PU21-PSNR (dB) of the right HDR view through the seed's HDR display
     /// (black 0.03, peak 2500 cd/m², §4.2.1).
-    #[arg(long, value_enum, default_value = "pu21-ssim")]
-    pub metric: PairMetric,
+    #[arg(long, default_value_t = ViewMetric::default(),
+          value_parser = crate::common::kinds::<ViewMetric>(ViewMetric::NAMES))]
+    pub metric: ViewMetric,
     /// Output folder: pairs_temporal.png, pairs_spatial.png (heat maps) and pairs.csv.
     #[arg(short, long, value_name = "DIR")]
     pub out: PathBuf,
-}
-
-/// Score of an exposure pair.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum PairMetric {
-    /// PU21-SSIM (higher is better, 1 = identical).
-    Pu21Ssim,
-    /// PU21-PSNR in dB (higher is better).
-    Pu21Psnr,
 }
 
 /// The two cameras' frames, their exposure times and their response.
@@ -577,7 +570,6 @@ fn temporal(ctx: &Ctx, a: TemporalArgs) -> Result<()> {
 }
 
 fn pairs(ctx: &Ctx, a: PairsArgs) -> Result<()> {
-    use hdrkit_metrics::{pu21_psnr, pu21_ssim, LinearHdrDisplay, Pu21Variant};
     use hdrkit_stereo::{pair_study, study::merge_series, PairStudy, Series};
     let load = |name: &str, frames: &str, times: Option<&str>| -> Result<Vec<(CodeImage, f64)>> {
         let seq = open_camera(name, frames, times, None)?;
@@ -635,16 +627,11 @@ fn pairs(ctx: &Ctx, a: PairsArgs) -> Result<()> {
         }
         None => merge_series(&r, &times, &response)?,
     };
-    let display = LinearHdrDisplay::default();
     let metric = a.metric;
     let score = move |reference: &Radiance, test: &Radiance| -> hdrkit_stereo::Result<f64> {
-        let scored = display
-            .apply_pair_srgb(reference, test)
-            .and_then(|(r, t)| match metric {
-                PairMetric::Pu21Ssim => pu21_ssim(&r, &t, Pu21Variant::BandingGlare),
-                PairMetric::Pu21Psnr => pu21_psnr(&r, &t, Pu21Variant::BandingGlare, true),
-            });
-        scored.map_err(|e| hdrkit_stereo::StereoError::Parameter(format!("scoring: {e}")))
+        metric
+            .score(reference, test)
+            .map_err(|e| hdrkit_stereo::StereoError::Parameter(format!("scoring: {e}")))
     };
     let n = times.len();
     let bar = progress_bar(ctx, (n * n.saturating_sub(1) / 2) as u64, "pairs");
@@ -663,10 +650,7 @@ fn pairs(ctx: &Ctx, a: PairsArgs) -> Result<()> {
     bar.finish_and_clear();
 
     hdrkit_io::create_output_dir(&a.out)?;
-    let metric_name = match a.metric {
-        PairMetric::Pu21Ssim => "PU21-SSIM",
-        PairMetric::Pu21Psnr => "PU21-PSNR dB",
-    };
+    let metric_name = metric.label();
     let label = |t: f64| hdrkit_viz::exposure_label(t);
     for (mode, table) in [("temporal", &study.temporal), ("spatial", &study.spatial)] {
         let map = hdrkit_viz::HeatMap {
@@ -677,12 +661,8 @@ fn pairs(ctx: &Ctx, a: PairsArgs) -> Result<()> {
             col_names: times[1..].iter().map(|&t| label(t)).collect(),
             values: table[..n - 1].iter().map(|row| row[1..].to_vec()).collect(),
             colour_map: hdrkit_viz::ColourMap::Viridis,
-            decimals: if a.metric == PairMetric::Pu21Ssim {
-                3
-            } else {
-                1
-            },
-            best_is_high: true,
+            decimals: metric.decimals(),
+            best_is_high: metric.higher_is_better(),
         };
         let png = hdrkit_viz::encode_png(&hdrkit_viz::plot_heatmap(&map)?)?;
         hdrkit_io::write_atomic_bytes(&a.out.join(format!("pairs_{mode}.png")), &png)?;
@@ -706,7 +686,7 @@ fn pairs(ctx: &Ctx, a: PairsArgs) -> Result<()> {
         Ok(())
     })?;
     let best = |t: &[Vec<Option<f64>>]| {
-        PairStudy::best(t, true)
+        PairStudy::best(t, metric.higher_is_better())
             .map(|(i, j, v)| json!({"short_s": times[i], "long_s": times[j], "score": v}))
     };
     let (bt, bs) = (best(&study.temporal), best(&study.spatial));
