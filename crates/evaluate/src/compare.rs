@@ -154,7 +154,8 @@ pub struct CompareOptions {
     /// Luminance (cd/m²) the reference's maximum luminance is mapped to for PU21 and
     /// ColorVideoVDP (the test's when the reference is a picture; the other side is scaled by the
     /// same factor).
-    pub peak_luminance: f64,
+    /// `None`: [`CompareOptions::DEFAULT_PEAK_LUMINANCE`].
+    pub peak_luminance: Option<f64>,
     /// Radiance values already are absolute luminance in cd/m² (no scaling).
     pub absolute: bool,
     /// Show two radiance maps on the stereo seed's HDR display model instead (§4.2.1: luminance
@@ -162,15 +163,16 @@ pub struct CompareOptions {
     /// ColorVideoVDP, the seed's 22" 1680x1050 display at 0.6 m. Excludes `absolute`.
     pub seed_display: bool,
     /// Peak luminance (cd/m²) of the GOG display model pictures are shown on (contrast 1000,
-    /// γ 2.2).
-    pub display_peak: f64,
+    /// γ 2.2). `None`: [`CompareOptions::DEFAULT_DISPLAY_PEAK`].
+    pub display_peak: Option<f64>,
     /// ColorVideoVDP display model name (cvvdp's display_models.json), e.g. `standard_4k`,
     /// `standard_hdr_linear`; `seed` is the stereo seed's 0.03-2500 cd/m² 22" display. `None`:
     /// the seed's with `seed_display`, else `standard_4k` for two pictures and
     /// `standard_hdr_linear` otherwise.
     pub vdp_display: Option<String>,
-    /// Dynamic-range percentiles (low, high) of positive luminance.
-    pub range_percentiles: (f64, f64),
+    /// Dynamic-range percentiles (low, high) of positive luminance. `None`:
+    /// [`CompareOptions::DEFAULT_RANGE_PERCENTILES`].
+    pub range_percentiles: Option<(f64, f64)>,
     /// Scale the test by the median luminance ratio to the reference first (radiance maps from
     /// different pipelines differ by an exposure factor).
     pub fit_scale: bool,
@@ -181,24 +183,108 @@ impl Default for CompareOptions {
         CompareOptions {
             metrics: Vec::new(),
             peak: None,
-            peak_luminance: 4000.0,
+            peak_luminance: None,
             absolute: false,
             seed_display: false,
-            display_peak: 100.0,
+            display_peak: None,
             vdp_display: None,
-            range_percentiles: (1.0, 99.0),
+            range_percentiles: None,
             fit_scale: false,
         }
     }
 }
 
 impl CompareOptions {
+    /// Luminance (cd/m²) of the reference's maximum for the absolute metrics: a bright HDR
+    /// display's peak, inside PU21's 0.005–10000 cd/m² domain.
+    pub const DEFAULT_PEAK_LUMINANCE: f64 = 4000.0;
+    /// Peak of the display pictures are shown on: an ordinary SDR monitor.
+    pub const DEFAULT_DISPLAY_PEAK: f64 = 100.0;
+    /// Dynamic-range percentiles: robust to a few stray pixels at either end.
+    pub const DEFAULT_RANGE_PERCENTILES: (f64, f64) = (1.0, 99.0);
+
+    fn peak_luminance(&self) -> f64 {
+        self.peak_luminance.unwrap_or(Self::DEFAULT_PEAK_LUMINANCE)
+    }
+
+    fn display_peak(&self) -> f64 {
+        self.display_peak.unwrap_or(Self::DEFAULT_DISPLAY_PEAK)
+    }
+
+    fn range_percentiles(&self) -> (f64, f64) {
+        self.range_percentiles
+            .unwrap_or(Self::DEFAULT_RANGE_PERCENTILES)
+    }
+
+    /// Refuses an option given for inputs and metrics that would not use it.
+    fn check_applies(
+        &self,
+        reference: &CompareImage<'_>,
+        test: &CompareImage<'_>,
+        want: &dyn Fn(Metric) -> bool,
+    ) -> Result<()> {
+        let pictures = reference.is_picture() && test.is_picture();
+        let any_picture = reference.is_picture() || test.is_picture();
+        let absolute = Metric::ABSOLUTE.iter().any(|&m| want(m));
+        let seed = self.seed_display && !any_picture;
+        let linear = [
+            Metric::PuPsnr,
+            Metric::PuSsim,
+            Metric::PuMsSsim,
+            Metric::Log,
+            Metric::Rel,
+            Metric::Dr,
+        ]
+        .iter()
+        .any(|&m| want(m));
+        let checks: [(&'static str, bool, bool, &'static str); 5] = [
+            (
+                "peak",
+                self.peak.is_some(),
+                want(Metric::Psnr),
+                "the psnr metric",
+            ),
+            (
+                "vdp_display",
+                self.vdp_display.is_some(),
+                want(Metric::Cvvdp),
+                "the cvvdp metric",
+            ),
+            (
+                "range_percentiles",
+                self.range_percentiles.is_some(),
+                want(Metric::Dr),
+                "the dr metric",
+            ),
+            (
+                "peak_luminance",
+                self.peak_luminance.is_some(),
+                absolute && !pictures && !self.absolute && !seed,
+                "the PU21 and cvvdp metrics of radiance that is neither absolute nor on the \
+                 seed's display",
+            ),
+            (
+                "display_peak",
+                self.display_peak.is_some(),
+                any_picture && (!pictures || linear),
+                "pictures seen in linear light: beside radiance, or by the PU21, log, rel and \
+                 dr metrics",
+            ),
+        ];
+        for (option, given, used, applies_to) in checks {
+            if given && !used {
+                return Err(EvaluateError::NotApplicable { option, applies_to });
+            }
+        }
+        Ok(())
+    }
+
     /// Checks what can be checked without the images: `peak_luminance` and `display_peak`
     /// positive ([`EvaluateError::NotPositive`] names both), `seed_display` not with `absolute`
     /// ([`EvaluateError::Conflict`]). The metrics check their own parameters (`peak`,
     /// `range_percentiles`) when they run.
     pub fn validate(&self) -> Result<()> {
-        if !(self.peak_luminance > 0.0 && self.display_peak > 0.0) {
+        if !(self.peak_luminance() > 0.0 && self.display_peak() > 0.0) {
             return Err(EvaluateError::NotPositive {
                 options: &["peak_luminance", "display_peak"],
             });
@@ -490,8 +576,9 @@ pub fn compare(
     let mut metrics = CompareMetrics::default();
 
     // Linear light; --fit-scale takes out one exposure factor between the two.
-    let lr = reference.linear(options.display_peak);
-    let mut lt = test.linear(options.display_peak);
+    options.check_applies(reference, test, &want)?;
+    let lr = reference.linear(options.display_peak());
+    let mut lt = test.linear(options.display_peak());
     let mut fitted = None;
     if options.fit_scale {
         let k = median_ratio(&lr, &lt).ok_or(EvaluateError::OptionFailed {
@@ -536,7 +623,7 @@ pub fn compare(
         } else if !options.absolute && !pictures {
             let anchor = if reference.is_picture() { &lt } else { &lr };
             let k =
-                m::display::absolute_scale(anchor, m::ScaleAnchor::Max, options.peak_luminance)?;
+                m::display::absolute_scale(anchor, m::ScaleAnchor::Max, options.peak_luminance())?;
             if !reference.is_picture() {
                 ra = m::display::scaled(&ra, k);
             }
@@ -597,8 +684,8 @@ pub fn compare(
     }
     if want(Metric::Dr) {
         let p = m::RangeParams {
-            low_pct: options.range_percentiles.0,
-            high_pct: options.range_percentiles.1,
+            low_pct: options.range_percentiles().0,
+            high_pct: options.range_percentiles().1,
             ..Default::default()
         };
         let range = |img: &Radiance| -> Result<RangeReport> {
@@ -691,6 +778,53 @@ mod tests {
     /// Picture codes in 0..1 from the scene (a crude tone map).
     fn picture(img: &Radiance) -> Radiance {
         img.map(|v| (v / (1.0 + v)).powf(1.0 / 2.2))
+    }
+
+    #[test]
+    fn an_option_nothing_uses_is_refused() {
+        let (r, p) = (scene(32, 24), picture(&scene(32, 24)));
+        let run = |a: CompareImage<'_>, b: CompareImage<'_>, o: CompareOptions| {
+            compare(&a, &b, &o).map(|_| ()).map_err(|e| e.to_string())
+        };
+        let rad = || CompareImage::radiance(&r);
+        let pic = || CompareImage::picture(&p, 8);
+        // Radiance defaults have no PSNR; pictures' have no dynamic range.
+        let peak = CompareOptions {
+            peak: Some(1.0),
+            ..Default::default()
+        };
+        assert_eq!(
+            run(rad(), rad(), peak.clone()),
+            Err("peak applies only to the psnr metric".into())
+        );
+        let dr = CompareOptions {
+            range_percentiles: Some((5.0, 95.0)),
+            ..Default::default()
+        };
+        assert!(run(pic(), pic(), dr.clone())
+            .unwrap_err()
+            .contains("dr metric"));
+        assert!(run(rad(), rad(), dr).is_ok());
+        // Two radiance maps have no picture to show; absolute luminance has no scale to set.
+        let display = CompareOptions {
+            display_peak: Some(200.0),
+            ..Default::default()
+        };
+        assert!(run(rad(), rad(), display.clone()).is_err());
+        assert!(run(pic(), rad(), display).is_ok());
+        let absolute = CompareOptions {
+            absolute: true,
+            peak_luminance: Some(1000.0),
+            ..Default::default()
+        };
+        assert!(run(rad(), rad(), absolute)
+            .unwrap_err()
+            .starts_with("peak_luminance applies only to"));
+        let psnr = CompareOptions {
+            metrics: vec![Metric::Psnr],
+            ..peak
+        };
+        assert!(run(rad(), rad(), psnr).is_ok());
     }
 
     #[test]
@@ -889,11 +1023,11 @@ mod tests {
         ));
         for o in [
             CompareOptions {
-                display_peak: 0.0,
+                display_peak: Some(0.0),
                 ..Default::default()
             },
             CompareOptions {
-                peak_luminance: f64::NAN,
+                peak_luminance: Some(f64::NAN),
                 ..Default::default()
             },
         ] {

@@ -47,6 +47,14 @@ pub enum EvaluateError {
         /// Why.
         why: &'static str,
     },
+    /// An option (field name) given where nothing would use it.
+    #[error("{option} applies only to {applies_to}")]
+    NotApplicable {
+        /// The option given.
+        option: &'static str,
+        /// What uses it.
+        applies_to: &'static str,
+    },
     /// An option (field name) could not do its work on these inputs.
     #[error("{option}: {why}")]
     OptionFailed {

@@ -41,9 +41,10 @@ pub struct Args {
     /// PSNR peak (default: 1 for pictures, the reference's maximum for radiance).
     #[arg(long)]
     pub peak: Option<f64>,
-    /// Luminance (cd/m²) the reference's maximum is mapped to for PU21 and cvvdp.
-    #[arg(long, default_value_t = CompareOptions::default().peak_luminance)]
-    pub peak_luminance: f64,
+    #[arg(long, value_name = "CD/M2", help = format!(
+        "Luminance (cd/m²) the reference's maximum is mapped to for PU21 and cvvdp [default: {}]",
+        CompareOptions::DEFAULT_PEAK_LUMINANCE))]
+    pub peak_luminance: Option<f64>,
     /// Radiance values already are absolute luminance in cd/m² (no scaling).
     #[arg(long)]
     pub absolute: bool,
@@ -52,16 +53,18 @@ pub struct Args {
     /// cvvdp, the seed's 22" 1680x1050 display at 0.6 m.
     #[arg(long, conflicts_with = "absolute")]
     pub seed_display: bool,
-    /// Peak luminance of the display model for pictures (cd/m²).
-    #[arg(long, default_value_t = CompareOptions::default().display_peak)]
-    pub display_peak: f64,
+    #[arg(long, value_name = "CD/M2", help = format!(
+        "Peak luminance of the display model for pictures (cd/m²) [default: {}]",
+        CompareOptions::DEFAULT_DISPLAY_PEAK))]
+    pub display_peak: Option<f64>,
     /// ColorVideoVDP display model name (cvvdp's display_models.json), e.g. standard_4k,
     /// standard_hdr_linear; "seed" is the stereo seed's 0.03-2500 cd/m² 22" display.
     #[arg(long)]
     pub vdp_display: Option<String>,
-    /// Dynamic-range percentiles (low,high) of positive luminance.
-    #[arg(long, default_value_t = CompareOptions::default().range_percentiles.into())]
-    pub range_percentiles: Pair,
+    #[arg(long, value_name = "LOW,HIGH", help = format!(
+        "Dynamic-range percentiles (low,high) of positive luminance [default: {}]",
+        Pair::from(CompareOptions::DEFAULT_RANGE_PERCENTILES)))]
+    pub range_percentiles: Option<Pair>,
     /// Scale the test by the median luminance ratio to the reference first (radiance maps from
     /// different pipelines differ by an exposure factor).
     #[arg(long)]
@@ -88,7 +91,7 @@ impl Args {
             seed_display: self.seed_display,
             display_peak: self.display_peak,
             vdp_display: self.vdp_display.clone(),
-            range_percentiles: (self.range_percentiles.0, self.range_percentiles.1),
+            range_percentiles: self.range_percentiles.map(|p| (p.0, p.1)),
             fit_scale: self.fit_scale,
         }
     }
@@ -116,6 +119,9 @@ impl Args {
                 option_name(option),
                 option_name(other)
             ),
+            EvaluateError::NotApplicable { option, applies_to } => {
+                anyhow::anyhow!("{} applies only to {applies_to}", option_name(option))
+            }
             EvaluateError::OptionFailed { option, why } => {
                 anyhow::anyhow!("{}: {why}", option_name(option))
             }
