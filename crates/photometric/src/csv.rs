@@ -7,11 +7,12 @@ use std::path::Path;
 
 /// An error at line `line` of `path`.
 pub(crate) fn line_error(path: &Path, line: usize, msg: String) -> PhotometricError {
-    PhotometricError::Line {
+    hdrkit_io::csv::CsvError::Line {
         path: path.into(),
         line,
         msg,
     }
+    .into()
 }
 
 /// A finite number, or an error naming the field.

@@ -9,16 +9,9 @@ pub enum PhotometricError {
     /// A parameter outside its domain (an exposure of 0, an unknown encoding name …).
     #[error("{0}")]
     Parameter(String),
-    /// A malformed line of an input file (patches CSV, points CSV).
-    #[error("{}:{line}: {msg}", path.display())]
-    Line {
-        /// The file.
-        path: PathBuf,
-        /// 1-based line number.
-        line: usize,
-        /// What is wrong with the line.
-        msg: String,
-    },
+    /// A malformed table (patches CSV, points CSV), naming its file and line.
+    #[error(transparent)]
+    Csv(#[from] hdrkit_io::csv::CsvError),
     /// A file whose content as a whole cannot be used (no rows, wrong header, bad JSON).
     #[error("{}: {msg}", path.display())]
     File {
@@ -68,16 +61,3 @@ pub enum PhotometricError {
 
 /// Result with [`PhotometricError`].
 pub type Result<T, E = PhotometricError> = std::result::Result<T, E>;
-
-/// A table's problem keeps its kind: a line's as [`PhotometricError::Line`], the whole file's as
-/// [`PhotometricError::File`] (same messages).
-impl From<hdrkit_io::csv::CsvError> for PhotometricError {
-    fn from(e: hdrkit_io::csv::CsvError) -> Self {
-        use hdrkit_io::csv::CsvError;
-        match e {
-            CsvError::Line { path, line, msg } => PhotometricError::Line { path, line, msg },
-            CsvError::File { path, msg } => PhotometricError::File { path, msg },
-            other => PhotometricError::Parameter(other.to_string()),
-        }
-    }
-}
