@@ -480,6 +480,22 @@ impl RepeatArgs {
     }
 }
 
+/// A `--json` summary: the command's own fields with a library report's laid in (the report's
+/// field names are the keys; a command's field of the same name wins).
+pub fn with_report(
+    mut summary: serde_json::Value,
+    report: &impl serde::Serialize,
+) -> serde_json::Value {
+    if let (Some(out), Ok(serde_json::Value::Object(fields))) =
+        (summary.as_object_mut(), serde_json::to_value(report))
+    {
+        for (k, v) in fields {
+            out.entry(k).or_insert(v);
+        }
+    }
+    summary
+}
+
 /// The file name's extension, lower-case ("" when there is none).
 pub fn extension(p: &Path) -> String {
     p.extension()

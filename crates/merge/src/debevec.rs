@@ -28,6 +28,7 @@ pub struct MergeParams {
 /// with the hue of whichever channel clipped last); otherwise it is *clipped low* and takes the
 /// longest exposure's `f⁻¹(z)/t_max` — an upper bound.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct MergeReport {
     /// Pixels in the map.
     pub pixels: usize,

@@ -30,6 +30,7 @@ use rayon::prelude::*;
 /// processing, JPEG compression. It grows with the signal like a gain error, so without it the
 /// merge trusts the brightest unclipped codes far more than their real accuracy warrants.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct NoiseModel {
     /// Shot-noise factor: variance per unit of v (1 / electrons per unit of v).
     pub shot: f64,

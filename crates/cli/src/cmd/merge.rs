@@ -2,7 +2,7 @@
 
 use crate::cmd::calibrate::{calibrate, CalibArgs, CalibrationArg};
 use crate::common::{
-    progress_bar, read_response_for, say, Ctx, Format, Outputs, RepeatArgs, StackArgs,
+    progress_bar, read_response_for, say, with_report, Ctx, Format, Outputs, RepeatArgs, StackArgs,
 };
 use anyhow::Result;
 use clap::Args as ClapArgs;
@@ -199,6 +199,7 @@ fn run_mertens(ctx: &Ctx, a: &Args) -> Result<()> {
 }
 
 pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
+    hdrkit_io::WriteOptions { exr_half: a.half }.check(&a.output)?;
     let kind = match a.method {
         Method::Mertens => return run_mertens(ctx, &a),
         Method::Merge(k) => k,
@@ -331,7 +332,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         rep.clipped_high,
         rep.clipped_low
     ));
-    ctx.emit(json!({
+    ctx.emit(with_report(json!({
         "command": "merge",
         "method": a.method.name(),
         "images": stack.len(),
@@ -342,15 +343,12 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         "uncertainty": a.uncertainty,
         "mask": a.mask,
         "weight": a.calib.weight.map(|w| w.name()),
-        "pixels": rep.pixels,
-        "clipped_high": rep.clipped_high,
-        "clipped_low": rep.clipped_low,
-        "noise_model": merged.noise_model.map(|m| json!({ "shot": m.shot, "read": m.read, "model_error": m.model_error })),
+        "noise_model": merged.noise_model,
         "deghost": ghosts.as_ref().map(|g| json!({ "reference": g.reference, "rejected_pixels": g.rejected_pixels })),
         "calibration": calibration,
         "photometric": photometric_report,
         "threads": rayon::current_num_threads(),
         "timing_ms": { "decode": decode_ms, "calibrate": calibrate_ms, "merge": merge_ms, "write": write_ms },
-    }));
+    }), rep));
     Ok(())
 }
