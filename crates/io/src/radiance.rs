@@ -66,11 +66,25 @@ pub fn write_radiance(path: &Path, img: &Radiance) -> Result<()> {
 /// file is kept.
 pub fn write_radiance_with(path: &Path, img: &Radiance, opts: &WriteOptions) -> Result<()> {
     check_radiance_output(path)?;
+    opts.check(path)?;
     match ext_lower(path).as_str() {
         "hdr" | "pic" | "rgbe" => rgbe::write_hdr(path, img),
         "exr" => openexr::write_exr(path, img, opts.exr_half),
         "pfm" => pfm::write_pfm(path, img),
         _ => tiff_float::write_tiff_float(path, img),
+    }
+}
+
+impl WriteOptions {
+    /// Checks that the options apply to `path`'s format: half floats are an OpenEXR option.
+    pub fn check(&self, path: &Path) -> Result<()> {
+        if self.exr_half && ext_lower(path) != "exr" {
+            return Err(IoError::unsupported(
+                path,
+                "half floats are an OpenEXR option: name the output .exr or leave out the half option",
+            ));
+        }
+        Ok(())
     }
 }
 

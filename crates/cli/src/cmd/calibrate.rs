@@ -45,7 +45,7 @@ pub struct Args {
     #[arg(long, value_name = "curve.png")]
     pub plot: Option<PathBuf>,
     /// Reference response CSV to draw beside the recovered curves in --plot.
-    #[arg(long, value_name = "CSV")]
+    #[arg(long, value_name = "CSV", requires = "plot")]
     pub reference: Option<PathBuf>,
 }
 

@@ -29,6 +29,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
     Outputs::new()
         .with(&a.output, Format::Radiance)
         .check(std::slice::from_ref(&a.input))?;
+    hdrkit_io::WriteOptions { exr_half: a.half }.check(&a.output)?;
     let img = if a.allow_non_finite {
         hdrkit_io::read_radiance(&a.input)?
     } else {

@@ -178,9 +178,10 @@ pub struct StokesArgs {
     /// AoP: a .png picture (hue = angle, brightness = DoP), or a radiance file of degrees.
     #[arg(long, value_name = "FILE")]
     pub aop: Option<PathBuf>,
-    /// DoP shown at full scale in the pictures (natural scenes: 0.3-0.5 shows more).
-    #[arg(long, default_value_t = pol::DopPictureOptions::default().max_dop)]
-    pub max_dop: f32,
+    #[arg(long, help = format!(
+        "DoP shown at full scale in the --dop/--aop pictures (natural scenes: 0.3-0.5 shows \
+         more) [default: {}]", pol::DopPictureOptions::default().max_dop))]
+    pub max_dop: Option<f32>,
     /// Colour input: one set of maps from the luminance instead of one per channel.
     #[arg(long)]
     pub luminance: bool,
@@ -418,15 +419,28 @@ fn stokes(ctx: &Ctx, a: StokesArgs) -> Result<()> {
         .chain(a.aop.iter())
         .fold(Outputs::new(), |o, p| o.with(p, map_format(p)))
         .check(&a.input.inputs)?;
-    if !(a.max_dop > 0.0 && a.max_dop <= 1.0) {
-        anyhow::bail!("--max-dop must be in (0, 1], got {}", a.max_dop);
+    let max_dop = a
+        .max_dop
+        .unwrap_or(pol::DopPictureOptions::default().max_dop);
+    if !(max_dop > 0.0 && max_dop <= 1.0) {
+        anyhow::bail!("--max-dop must be in (0, 1], got {max_dop}");
+    }
+    let pictures = a.dop.iter().chain(a.aop.iter()).any(|p| is_png(p));
+    if a.max_dop.is_some() && !pictures {
+        anyhow::bail!("--max-dop applies only to .png pictures of --dop or --aop");
     }
     let (mut planes, bits) = a.input.planes(a.demosaic.unwrap_or_default())?;
     let mut clip = ((1u32 << bits) - 1) as f32;
     if let Some(r) = &a.response {
         (planes, clip) = pol::linearise_planes(&planes, bits, &hdrkit_io::read_response(r)?)?;
     }
-    let luminance = a.luminance && planes.channels() == 3;
+    if a.luminance && planes.channels() != 3 {
+        anyhow::bail!(
+            "--luminance applies only to colour input; this one has {} channel(s)",
+            planes.channels()
+        );
+    }
+    let luminance = a.luminance;
     let maps = pol::stokes(
         &planes,
         &pol::StokesParams {
@@ -447,7 +461,7 @@ fn stokes(ctx: &Ctx, a: StokesArgs) -> Result<()> {
         // Pictures show one channel: the green (most sensitive) one of per-channel maps.
         maps.select_channel(1)?
     };
-    write_dop_aop(&pictured, a.dop.as_deref(), a.aop.as_deref(), a.max_dop)?;
+    write_dop_aop(&pictured, a.dop.as_deref(), a.aop.as_deref(), max_dop)?;
     let rep = maps.report();
     let range = pol::unit_range_report(&pictured.dop, &pictured.aop, bits)?;
     say(format!(
