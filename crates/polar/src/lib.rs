@@ -10,7 +10,7 @@
 //! y down (array order, as polanalyser); angles are in radians in the library.
 #![deny(missing_docs)]
 // `deny`, not `forbid`: the HDR row kernel's AVX2 build is called behind a run-time CPU check
-// (hdr/fast.rs), the crate's only `unsafe`.
+// (hdr/fused.rs), the crate's only `unsafe`.
 #![deny(unsafe_code)]
 
 mod angles;

@@ -436,8 +436,8 @@ fn reconstruction_recovers_radiance_and_extends_the_range() {
         let (pl, ph) = gain(&runs[1].err);
         let (fl, fh) = gain(&runs[4].err);
         let (gl, gh) = gain(&runs[5].err);
-        // What the unit alone can reach (hdr.rs docs): the high end is set by the pair whose
-        // brighter pixel is dimmer.
+        // What the unit alone can reach (the hdr module docs): the high end is set by the pair
+        // whose brighter pixel is dimmer.
         let pair = ((1.0 + d * m) / (1.0 + d * c.abs().min(s.abs()))).log2();
         eprintln!(
             "  {d:.1} {:5.1} |     {:5.2}       |  {eq9:4.2} ({low9:4.2}+{high9:4.2})    |   {:5.2} ({kl:5.2},{kh:5.2})      |  {:5.2} ({pl:5.2},{ph:5.2})   |    {pair:4.2}    |  {:5.2} ({fl:5.2},{fh:5.2})  |  {:5.2} ({gl:5.2},{gh:5.2})",
