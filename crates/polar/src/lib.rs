@@ -28,7 +28,7 @@ mod simulate;
 mod stokes;
 mod truth;
 
-pub use angles::{AngleCodes, AngleRadiance, ANGLES_DEG};
+pub use angles::{AngleCodes, AnglePlane, AnglePlanes, AngleRadiance, ANGLES_DEG};
 pub use error::{PolarError, Result};
 pub use exposure::{equivalent_exposure_maps, equivalent_exposures, exposure_ratio};
 pub use hdr::{
