@@ -10,7 +10,7 @@
 //! y down (array order, as polanalyser); angles are in radians in the library.
 #![deny(missing_docs)]
 // `deny`, not `forbid`: the HDR row kernel's AVX2 build is called behind a run-time CPU check
-// (hdr/fast.rs), the crate's only `unsafe`.
+// (hdr/fused.rs), the crate's only `unsafe`.
 #![deny(unsafe_code)]
 
 mod angles;
@@ -28,7 +28,7 @@ mod simulate;
 mod stokes;
 mod truth;
 
-pub use angles::{AngleCodes, AngleRadiance, ANGLES_DEG};
+pub use angles::{AngleCodes, AnglePlane, AnglePlanes, AngleRadiance, ANGLES_DEG};
 pub use error::{PolarError, Result};
 pub use exposure::{equivalent_exposure_maps, equivalent_exposures, exposure_ratio};
 pub use hdr::{
