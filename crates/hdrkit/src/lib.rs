@@ -15,6 +15,7 @@
 //! | evaluate | [`evaluate`] | re-exposure, leave-one-out exposure prediction, the image comparison protocol |
 //! | photometric | [`photometric`] | sensor encodings, ND/mixed exposures, absolute cd/m² scale, log/linear/gamma fits, calibration files |
 //! | polarization | [`polar`] | mosaics, Stokes/DoP/AoP, equivalent exposures, single-shot HDR, simulated mosaics |
+//! | reproductions | [`repro`] | the polarization seed's sweep ground truth, model check and Table II scores |
 //! | stereo HDR video | [`stereo`] | spatial mode (exposure-aware disparity, region classes, propagation into clipped regions, over-segmentation, hat-weighted merge), temporal mode (motion-compensated exposure cycles), the exposure-pair study |
 //! | video | [`video`] | layered stereo scene with known depth, synchronised capture from virtual cameras, frame sequences, raw radiance video, ffmpeg previews |
 //! | metrics | [`metrics`] | PSNR, SSIM, MS-SSIM, PU21, HDR errors, display models, dynamic range, ColorVideoVDP |
@@ -62,6 +63,7 @@ pub use hdrkit_merge as merge;
 pub use hdrkit_metrics as metrics;
 pub use hdrkit_photometric as photometric;
 pub use hdrkit_polar as polar;
+pub use hdrkit_repro as repro;
 pub use hdrkit_simulate as simulate;
 pub use hdrkit_stereo as stereo;
 pub use hdrkit_tonemap as tonemap;

@@ -14,7 +14,7 @@
 //!   `L_out = M·((L − L_min)/(L_max − L_min))^γ_a`.
 //!
 //! None of them knows the exposure time, so their output has no absolute scale; the scores of
-//! [`crate::Scorer`] match it to the reference first.
+//! `hdrkit_repro::Scorer` match it to the reference first.
 
 use crate::error::{PolarError, Result};
 use hdrkit_core::{CodeImage, Radiance};

@@ -8,6 +8,9 @@
 //! Conventions (fixed crate-wide): plane index `i = 0, 1, 2, 3` is the polarizer at
 //! `0°, 45°, 90°, 135°`, i.e. the seed's `L₁, L₂, L₃, L₄`; image coordinates are x to the right and
 //! y down (array order, as polanalyser); angles are in radians in the library.
+//!
+//! The evaluations against a multi-exposure sweep (ground truth, the model check, Table II) are
+//! in `hdrkit-repro`, so this crate needs no merge, tone mapping or metrics.
 #![deny(missing_docs)]
 // `deny`, not `forbid`: the HDR row kernel's AVX2 build is called behind a run-time CPU check
 // (hdr/fused.rs), the crate's only `unsafe`.
@@ -26,7 +29,6 @@ mod raw;
 mod shot;
 mod simulate;
 mod stokes;
-mod truth;
 
 pub use angles::{AngleCodes, AnglePlane, AnglePlanes, AngleRadiance, ANGLES_DEG};
 pub use error::{PolarError, Result};
@@ -61,10 +63,4 @@ pub use simulate::{mosaic_from_angles, ramp_fields, render_angles, render_mosaic
 pub use stokes::{
     stokes, stokes_codes, stokes_mosaic, stokes_mosaic_into, StokesMaps, StokesParams,
     StokesReport, FLAG_CLIPPED, FLAG_DARK, FLAG_DOP_CLAMPED,
-};
-pub use truth::{
-    bin_2x2, check_sweep, ground_truth, model_check, table_ii, BaselineScores, ExposureRow,
-    FrameCheck, GroundTruth, MethodSummary, ModelCheck, ModelCheckParams, RelDiff, ScoreParams,
-    Scorer, Scores, SweepCheck, SweepFrame, SweepParams, TableII, TableParams, TruthMerge,
-    TruthParams,
 };

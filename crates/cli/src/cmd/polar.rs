@@ -5,6 +5,7 @@ use anyhow::Result;
 use clap::{Args as ClapArgs, Subcommand};
 use hdrkit_core::{CodeImage, Radiance, Response};
 use hdrkit_polar as pol;
+use hdrkit_repro as repro;
 use serde_json::json;
 use std::path::{Path, PathBuf};
 
@@ -648,7 +649,7 @@ fn dr_table(ctx: &Ctx, a: DrTableArgs) -> Result<()> {
 }
 
 /// Reads a sweep list: `SECONDS FILE` or `SECONDS F0 F45 F90 F135` per line.
-fn read_sweep(a: &TruthArgs) -> Result<Vec<pol::SweepFrame>> {
+fn read_sweep(a: &TruthArgs) -> Result<Vec<repro::SweepFrame>> {
     let text = hdrkit_io::inputs::read_to_string(&a.sweep)
         .map_err(|e| anyhow::anyhow!("{}: {e}", a.sweep.display()))?;
     let base = a.sweep.parent().unwrap_or(Path::new("."));
@@ -683,7 +684,7 @@ fn read_sweep(a: &TruthArgs) -> Result<Vec<pol::SweepFrame>> {
                 files.len()
             );
         }
-        frames.push(pol::SweepFrame {
+        frames.push(repro::SweepFrame {
             time,
             angles: input.codes()?,
             name: files[0].display().to_string(),
@@ -721,7 +722,7 @@ fn ground_truth(ctx: &Ctx, a: TruthArgs) -> Result<()> {
             Response::linear(bits, 1)?
         }
     };
-    let truth = pol::ground_truth(&frames, &response, &pol::TruthParams::default())?;
+    let truth = repro::ground_truth(&frames, &response, &repro::TruthParams::default())?;
     let colour = |img: &Radiance| -> Result<Radiance> {
         Ok(match a.fmt.colour {
             Some(p) => pol::demosaic_bayer_radiance(img, p)?,
@@ -751,7 +752,7 @@ fn ground_truth(ctx: &Ctx, a: TruthArgs) -> Result<()> {
             f.measured_ratio.unwrap_or(f64::NAN)
         ));
     }
-    let rel = |r: &Option<pol::RelDiff>| {
+    let rel = |r: &Option<repro::RelDiff>| {
         r.as_ref().map(
             |r| json!({ "samples": r.samples, "median": r.median, "p90": r.p90, "mean": r.mean }),
         )

@@ -55,7 +55,7 @@
 //! stop of Eq. 9; Eq. 9's mean 1.41), 1.78 with `Seed` (three d = 0.9 bands 0.5 stop short: the
 //! Gaussian of the code gives the dim pixels' coarse codes as much say as the bright one's) and
 //! 2.43 with `NoiseOptimal`, which needs the sensor's full well and read noise. On the real sweep
-//! (`tests/xie2023.rs`) `Exposure` and `Seed` score within 0.1 dB of each other.
+//! (hdrkit-repro's `tests/xie2023.rs`) `Exposure` and `Seed` score within 0.1 dB of each other.
 //!
 //! **Clipped samples** (with [`HdrParams::reject_clipped`], the default): in Eq. 13 codes 0 and
 //! `2^bits − 1` get weight 0 (as in every hdrkit merge); in Eq. 16 a pair with a saturated member

@@ -11,9 +11,8 @@
 //! 198359 µs one, SOURCE.md) must be found from the data and dropped.
 
 use hdrkit_core::Response;
-use hdrkit_polar::{
-    ground_truth, read_raw, table_ii, AngleCodes, SweepFrame, TableParams, TruthParams,
-};
+use hdrkit_polar::{read_raw, AngleCodes};
+use hdrkit_repro::{ground_truth, table_ii, SweepFrame, TableParams, TruthParams};
 use std::time::Instant;
 
 const LABELS_US: [u32; 10] = [

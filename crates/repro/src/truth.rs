@@ -18,16 +18,16 @@
 //! the log-average and white point of the reference — maps reference and test, so the picture
 //! difference is the radiance difference seen through one display mapping.
 
-use crate::angles::{AngleCodes, AngleRadiance};
-use crate::error::{PolarError, Result};
-use crate::hdr::{reconstruct, HdrParams};
-use crate::itm::{codes_to_unit, expand, ItmMethod, ItmParams};
 use hdrkit_core::{CodeImage, ExposureStack, Frame, Radiance, Response};
 use hdrkit_merge::{
     merge_debevec, merge_noise_optimal, MergeParams, MergeReport, NoiseMergeParams,
 };
 use hdrkit_metrics::{
     display::scale_pair, pu21_psnr, pu21_ssim, ssim, Pu21Variant, ScaleAnchor, SsimParams,
+};
+use hdrkit_polar::{
+    codes_to_unit, expand, reconstruct, AngleCodes, AngleRadiance, HdrParams, ItmMethod, ItmParams,
+    PolarError, Result,
 };
 use hdrkit_tonemap::{log_average, reinhard_global, Encoding, ReinhardParams};
 use rayon::prelude::*;
@@ -354,7 +354,7 @@ pub fn ground_truth(
                 .map(|&i| Frame {
                     image: frames[i].angles.planes()[a].clone(),
                     time: frames[i].time,
-                    name: format!("{} ({}°)", frames[i].name, crate::ANGLES_DEG[a]),
+                    name: format!("{} ({}°)", frames[i].name, hdrkit_polar::ANGLES_DEG[a]),
                 })
                 .collect(),
         )?;
@@ -367,7 +367,12 @@ pub fn ground_truth(
                     .map(|m| (m.radiance, m.report))
             }
         }
-        .map_err(|e| param(format!("merging the {}° stack: {e}", crate::ANGLES_DEG[a])))?;
+        .map_err(|e| {
+            param(format!(
+                "merging the {}° stack: {e}",
+                hdrkit_polar::ANGLES_DEG[a]
+            ))
+        })?;
         hdr.push(merged.0);
         reports.push(merged.1);
     }
