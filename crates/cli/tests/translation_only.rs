@@ -15,8 +15,11 @@ fn sources(dir: &Path, out: &mut Vec<PathBuf>) {
     }
 }
 
-/// (what, pattern test) pairs.
-fn rules() -> Vec<(&'static str, fn(&str) -> bool)> {
+/// What a rule forbids, and whether a line breaks it.
+type Rule = (&'static str, fn(&str) -> bool);
+
+/// The rules.
+fn rules() -> Vec<Rule> {
     fn numeric_default(l: &str) -> bool {
         [
             "default_value_t = ",

@@ -142,7 +142,7 @@ impl<'a> CompareImage<'a> {
 /// How [`compare`] compares. `Default` is the protocol's: metrics by the kind of the inputs,
 /// 4000 cd/m² for the reference's maximum, a 100 cd/m² display for pictures, dynamic range
 /// between the 1st and 99th percentiles, no exposure fit.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct CompareOptions {
     /// Metrics to compute; empty: [`Metric::PICTURE_DEFAULTS`] for two pictures,
     /// [`Metric::RADIANCE_DEFAULTS`] otherwise. A metric named here fails the comparison when
@@ -176,22 +176,6 @@ pub struct CompareOptions {
     /// Scale the test by the median luminance ratio to the reference first (radiance maps from
     /// different pipelines differ by an exposure factor).
     pub fit_scale: bool,
-}
-
-impl Default for CompareOptions {
-    fn default() -> Self {
-        CompareOptions {
-            metrics: Vec::new(),
-            peak: None,
-            peak_luminance: None,
-            absolute: false,
-            seed_display: false,
-            display_peak: None,
-            vdp_display: None,
-            range_percentiles: None,
-            fit_scale: false,
-        }
-    }
 }
 
 impl CompareOptions {
