@@ -121,7 +121,9 @@ impl CodeImage {
     }
 
     fn scaled(&self, scale: f32) -> crate::Image<f32> {
+        use rayon::prelude::*;
         let v = (0..self.data.len())
+            .into_par_iter()
             .map(|i| self.data.get(i) as f32 * scale)
             .collect();
         crate::Image::from_vec(self.width, self.height, self.channels, v)

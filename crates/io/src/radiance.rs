@@ -115,3 +115,18 @@ pub fn ensure_finite(path: &Path, img: &Radiance) -> Result<()> {
         None => Ok(()),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn half_floats_are_refused_for_other_formats() {
+        let half = WriteOptions { exr_half: true };
+        assert!(half.check(Path::new("a.exr")).is_ok());
+        assert!(half.check(Path::new("a.EXR")).is_ok());
+        let e = half.check(Path::new("a.pfm")).unwrap_err().to_string();
+        assert!(e.contains("a.pfm") && e.contains("OpenEXR"), "{e}");
+        assert!(WriteOptions::default().check(Path::new("a.pfm")).is_ok());
+    }
+}

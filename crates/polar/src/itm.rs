@@ -107,13 +107,7 @@ impl ItmParams {
 
 /// A picture's codes normalised to [0, 1] (`z / (2^bits − 1)`), the input of [`expand`].
 pub fn codes_to_unit(codes: &CodeImage) -> Radiance {
-    let s = 1.0 / (codes.levels() - 1) as f32;
-    let d = codes.data();
-    let v: Vec<f32> = (0..d.len())
-        .into_par_iter()
-        .map(|i| d.get(i) as f32 * s)
-        .collect();
-    Radiance::from_vec(codes.width(), codes.height(), codes.channels(), v).expect("same size")
+    codes.normalized()
 }
 
 /// Expands an LDR picture (values in [0, 1], clamped; 1 or 3 channels, or any count whose

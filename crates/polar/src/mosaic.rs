@@ -591,6 +591,17 @@ pub fn read_angle_set(paths: [&Path; 4], fmt: &MosaicFormat) -> hdrkit_io::Resul
 mod tests {
     use super::*;
 
+    #[test]
+    fn linearised_planes_interpolate_the_table_and_clip_at_its_top() {
+        // f⁻¹(z) = z² on 2-bit codes: 0, 1, 4, 9.
+        let r = Response::new(2, vec![vec![0.0, 1.0, 4.0, 9.0]]).unwrap();
+        let plane = Radiance::from_vec(4, 1, 1, vec![0.5, 1.0, 2.5, 7.0]).unwrap();
+        let planes = AngleRadiance::new([0, 1, 2, 3].map(|_| plane.clone())).unwrap();
+        let (lin, clip) = linearise_planes(&planes, 2, &r).unwrap();
+        assert_eq!(lin.planes()[2].data(), &[0.5, 1.0, 6.5, 9.0]);
+        assert_eq!(clip, 9.0);
+    }
+
     fn mono(w: usize, h: usize, f: impl Fn(usize, usize) -> u16, bits: u8) -> CodeImage {
         let v: Vec<u16> = (0..w * h).map(|i| f(i % w, i / w)).collect();
         CodeImage::new(w, h, 1, bits, CodeData::U16(v)).unwrap()
