@@ -84,6 +84,7 @@ impl Default for AutoParams {
 
 /// One candidate pipeline's score.
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct CandidateScore {
     /// The response recovery ([`Method::label`]).
     pub calibration: String,
@@ -93,6 +94,7 @@ pub struct CandidateScore {
     /// is better); `None` when it could predict none.
     pub psnr_db: Option<f64>,
     /// How many held-out frames it predicted.
+    #[cfg_attr(feature = "serde", serde(rename = "held_out_scored"))]
     pub scored_folds: usize,
     /// Why it could not predict some held-out frame (or was not tried).
     pub failure: Option<String>,

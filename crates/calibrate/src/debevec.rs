@@ -59,6 +59,7 @@ impl Default for DebevecParams {
 
 /// What the solve saw and how well it fits.
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct DebevecReport {
     /// Sample pixels used.
     pub samples: usize,

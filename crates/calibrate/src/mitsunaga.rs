@@ -165,6 +165,7 @@ impl Default for MitsunagaParams {
 
 /// The fit of one polynomial order (errors summed over channels).
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct OrderFit {
     /// Polynomial order N.
     pub order: usize,
@@ -189,6 +190,7 @@ pub struct OrderFit {
 
 /// What [`calibrate_mitsunaga`] found.
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct MitsunagaReport {
     /// The chosen polynomial order.
     pub order: usize,

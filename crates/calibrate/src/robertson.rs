@@ -186,6 +186,7 @@ impl RobertsonParams {
 
 /// How the iteration went and what the data covered.
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct RobertsonReport {
     /// Iterations run.
     pub iterations: usize,

@@ -239,8 +239,9 @@ fn memorial_histogram_in_stops() {
         &radiance_histogram(&img, &log).unwrap(),
     );
     // The JSON parses (Python's json as the judge) and carries the bins and the range.
-    let json = hist.to_json();
-    assert!(json.contains(&format!("\"stops\":{}", dr.2)));
+    let json = serde_json::to_string(&hist).unwrap();
+    let parsed: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert_eq!(parsed["dynamic_range"]["stops"].as_f64(), Some(dr.2));
     if let Some(py) = common::peer::python("memorial_histogram_in_stops", &["json"]) {
         let path = tmp.path().join("memorial_histogram.json");
         std::fs::write(&path, &json).unwrap();

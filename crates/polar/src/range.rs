@@ -57,16 +57,21 @@ pub fn unit_dynamic_range_db(d: f64, theta: f64, bits: u8) -> f64 {
 /// Expected gain in dynamic range for a DoP `d` with the AoP uniformly distributed (one row of the
 /// seed's Table I).
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct ExpectedGain {
     /// Degree of polarization.
     pub dop: f64,
     /// Mean over θ of `log2(t_max/t_min)`, bits (Table I "# of bits").
+    #[cfg_attr(feature = "serde", serde(rename = "gain_bits"))]
     pub mean_bits: f64,
     /// Standard deviation over θ of `log2(t_max/t_min)`, bits (Table I "±").
+    #[cfg_attr(feature = "serde", serde(rename = "gain_bits_std"))]
     pub std_bits: f64,
     /// Smallest gain over θ (at θ = 22.5° + k·45°), bits.
+    #[cfg_attr(feature = "serde", serde(rename = "gain_bits_min"))]
     pub min_bits: f64,
     /// Largest gain over θ (at θ = k·45°), bits.
+    #[cfg_attr(feature = "serde", serde(rename = "gain_bits_max"))]
     pub max_bits: f64,
     /// `20·log10(E_θ[t_max/t_min])`, dB: Table I "ΔDR (dB)".
     pub gain_db: f64,
@@ -134,6 +139,7 @@ pub fn expected_gain_table(dops: &[f64], bits: u8) -> Result<Vec<ExpectedGain>> 
 /// Per-unit dynamic range over a DoP/AoP map (seed §II.B: the camera's range is the mean over
 /// its units).
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct RangeReport {
     /// Units counted (finite DoP and AoP; other values are skipped).
     pub units: usize,

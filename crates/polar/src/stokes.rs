@@ -86,6 +86,7 @@ pub struct StokesMaps {
 
 /// Summary figures of a set of Stokes maps (what a CLI `--json` prints).
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct StokesReport {
     /// Width of the maps.
     pub width: usize,
@@ -114,38 +115,6 @@ pub struct StokesReport {
     pub mean_abs_residual: f64,
     /// `mean_abs_residual / mean_s0` (0 when there is no valid value).
     pub relative_residual: f64,
-}
-
-impl StokesReport {
-    /// The report as a JSON object (keys as the field names).
-    pub fn to_json(&self) -> String {
-        format!(
-            "{{\"width\":{},\"height\":{},\"channels\":{},\"values\":{},\"dark\":{},\"clipped\":{},\
-             \"dop_clamped\":{},\"valid\":{},\"mean_dop\":{},\"mean_aop\":{},\"mean_s0\":{},\
-             \"mean_abs_residual\":{},\"relative_residual\":{}}}",
-            self.width,
-            self.height,
-            self.channels,
-            self.values,
-            self.dark,
-            self.clipped,
-            self.dop_clamped,
-            self.valid,
-            json_num(self.mean_dop),
-            json_num(self.mean_aop),
-            json_num(self.mean_s0),
-            json_num(self.mean_abs_residual),
-            json_num(self.relative_residual)
-        )
-    }
-}
-
-fn json_num(v: f64) -> String {
-    if v.is_finite() {
-        format!("{v}")
-    } else {
-        "null".into()
-    }
 }
 
 impl StokesMaps {
@@ -771,7 +740,6 @@ mod tests {
         assert_eq!(m.residual.data()[0], 10.0);
         let r = m.report();
         assert_eq!((r.values, r.dop_clamped, r.valid, r.dark), (1, 1, 1, 0));
-        assert!(r.to_json().contains("\"dop_clamped\":1"));
         assert!(stokes(
             &planes1([1.0; 4]),
             &StokesParams {

@@ -272,6 +272,7 @@ impl Default for ModelCheckParams {
 
 /// Distribution of a relative difference `|a − b| / ((a + b)/2)`.
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct RelDiff {
     /// Values compared.
     pub samples: usize,

@@ -440,6 +440,7 @@ impl Default for ClaheTonemapParams {
 
 /// Figures of one [`clahe_tonemap`] call.
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct ClaheTonemapReport {
     /// Luminance mapped to code 0 (the low percentile).
     pub black: f64,

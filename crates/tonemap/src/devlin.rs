@@ -63,6 +63,7 @@ impl Default for DevlinParams {
 
 /// Figures of one application of [`reinhard_devlin`].
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct DevlinReport {
     /// Image key `k` (0 dark … 1 bright log distribution).
     pub key: f64,

@@ -58,6 +58,7 @@ impl Default for DragoParams {
 
 /// Figures of one application of [`drago`].
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct DragoReport {
     /// World adaptation luminance used (log-average divided by the exposure), in the units of
     /// the luminance the mode works on (min–max normalised for OpenCV).

@@ -43,6 +43,7 @@ impl Default for ExposureParams {
 
 /// Figures of one application of [`exposure`].
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct ExposureReport {
     /// The metered statistic (`None` without metering).
     pub statistic: Option<f64>,

@@ -213,6 +213,7 @@ impl Mantiuk06Params {
 
 /// Figures of one application.
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct Mantiuk06Report {
     /// Pyramid levels used (0 for an image smaller than `min_level_size`).
     pub levels: usize,

@@ -148,8 +148,9 @@ impl Operator {
     }
 }
 
-/// What an operator reported about its run.
+/// What an operator reported about its run (serialised as the inner report's fields).
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize), serde(untagged))]
 #[non_exhaustive]
 pub enum Report {
     /// [`reinhard_global`]'s.

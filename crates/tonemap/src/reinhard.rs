@@ -41,6 +41,7 @@ impl Default for ReinhardParams {
 
 /// Figures of one application.
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct ReinhardReport {
     /// Log-average world luminance L̄_w.
     pub log_average: f64,

@@ -82,6 +82,7 @@ impl Default for ReinhardLocalParams {
 
 /// Figures of one application of [`reinhard_local`].
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct ReinhardLocalReport {
     /// Log-average world luminance L̄_w.
     pub log_average: f64,
@@ -90,6 +91,7 @@ pub struct ReinhardLocalReport {
     /// White point used in scaled units, `None` without a white term.
     pub white: Option<f64>,
     /// How many pixels chose each scale `k` (length `scales`).
+    #[cfg_attr(feature = "serde", serde(rename = "pixels_per_scale"))]
     pub scale_counts: Vec<usize>,
 }
 

@@ -112,6 +112,7 @@ impl Default for RetinaParams {
 
 /// Figures of one [`retina`] call.
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct RetinaReport {
     /// Largest input value the model saw (luminance, or any channel in per-channel mode).
     pub input_max: f64,

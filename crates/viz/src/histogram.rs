@@ -117,46 +117,68 @@ impl StopHistogram {
     pub fn stops(&self, l: f64) -> f64 {
         (l / self.reference).log2()
     }
+}
 
-    /// The histogram as JSON: reference, bins (centre in stops, luminance count and, when
-    /// present, r/g/b counts), zeros, non-finite and total pixel counts, and the dynamic range.
-    pub fn to_json(&self) -> String {
-        let mut s = String::new();
-        let _ = write!(
-            s,
-            "{{\"reference\":{},\"bins_per_stop\":{},\"bins\":[",
-            self.reference, self.bins_per_stop
-        );
-        for (i, n) in self.luminance.iter().enumerate() {
-            if i > 0 {
-                s.push(',');
-            }
-            let _ = write!(s, "{{\"stops\":{},\"luminance\":{n}", self.bin_centre(i));
-            for (name, ch) in ["r", "g", "b"].iter().zip(&self.channels) {
-                let _ = write!(s, ",\"{name}\":{}", ch[i]);
-            }
-            s.push('}');
+/// Serialised as what a reader of the plot wants: the reference, one entry per bin (its centre
+/// in stops, the luminance count and, when present, the r/g/b counts), the zero, non-finite and
+/// total pixel counts, and the dynamic range with its percentiles (`null` without one).
+#[cfg(feature = "serde")]
+impl serde::Serialize for StopHistogram {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        #[derive(serde::Serialize)]
+        struct Bin {
+            stops: f64,
+            luminance: u64,
+            #[serde(skip_serializing_if = "Option::is_none")]
+            r: Option<u64>,
+            #[serde(skip_serializing_if = "Option::is_none")]
+            g: Option<u64>,
+            #[serde(skip_serializing_if = "Option::is_none")]
+            b: Option<u64>,
         }
-        let _ = write!(
-            s,
-            "],\"zeros\":{},\"non_finite\":{},\"total\":{},\"dynamic_range\":",
-            self.zeros, self.non_finite, self.total
-        );
-        match self.dynamic_range {
-            Some((lo, hi, stops)) => {
-                let _ = write!(
-                    s,
-                    concat!(
-                        "{{\"low_percentile\":{},\"high_percentile\":{},",
-                        "\"low\":{},\"high\":{},\"stops\":{}}}"
-                    ),
-                    self.percentiles.0, self.percentiles.1, lo, hi, stops
-                );
-            }
-            None => s.push_str("null"),
+        #[derive(serde::Serialize)]
+        struct Range {
+            low_percentile: f64,
+            high_percentile: f64,
+            low: f64,
+            high: f64,
+            stops: f64,
         }
-        s.push('}');
-        s
+        #[derive(serde::Serialize)]
+        struct View {
+            reference: f64,
+            bins_per_stop: u32,
+            bins: Vec<Bin>,
+            zeros: u64,
+            non_finite: u64,
+            total: u64,
+            dynamic_range: Option<Range>,
+        }
+        let channel = |c: usize, i: usize| self.channels.get(c).map(|ch| ch[i]);
+        View {
+            reference: self.reference,
+            bins_per_stop: self.bins_per_stop,
+            bins: (0..self.luminance.len())
+                .map(|i| Bin {
+                    stops: self.bin_centre(i),
+                    luminance: self.luminance[i],
+                    r: channel(0, i),
+                    g: channel(1, i),
+                    b: channel(2, i),
+                })
+                .collect(),
+            zeros: self.zeros,
+            non_finite: self.non_finite,
+            total: self.total,
+            dynamic_range: self.dynamic_range.map(|(low, high, stops)| Range {
+                low_percentile: self.percentiles.0,
+                high_percentile: self.percentiles.1,
+                low,
+                high,
+                stops,
+            }),
+        }
+        .serialize(s)
     }
 }
 
@@ -446,13 +468,14 @@ mod tests {
         assert_eq!(h.luminance, [2, 2]);
     }
 
+    #[cfg(feature = "serde")]
     #[test]
     fn json_lists_bins_and_counts() {
         let h = histogram_data(&three_levels(), &HistogramOptions::default()).unwrap();
-        let j = h.to_json();
+        let j = serde_json::to_string(&h).unwrap();
         assert!(
             j.starts_with(
-                "{\"reference\":1,\"bins_per_stop\":4,\"bins\":[{\"stops\":-1,\"luminance\":100}"
+                "{\"reference\":1.0,\"bins_per_stop\":4,\"bins\":[{\"stops\":-1.0,\"luminance\":100}"
             ),
             "{j}"
         );
@@ -460,7 +483,10 @@ mod tests {
             j.contains("\"zeros\":7,\"non_finite\":3,\"total\":360"),
             "{j}"
         );
-        assert!(j.ends_with("\"low\":0.5,\"high\":2,\"stops\":2}}"), "{j}");
+        assert!(
+            j.ends_with("\"low\":0.5,\"high\":2.0,\"stops\":2.0}}"),
+            "{j}"
+        );
     }
 
     #[test]

@@ -1,6 +1,6 @@
 //! `hdrkit calibrate`: recover the inverse camera response from an exposure stack.
 
-use crate::common::{say, Ctx, Format, Outputs, StackArgs};
+use crate::common::{say, with_report, Ctx, Format, Outputs, StackArgs};
 use anyhow::Result;
 use clap::Args as ClapArgs;
 use hdrkit_calibrate::{
@@ -231,15 +231,14 @@ fn describe(
                     .collect::<Vec<_>>()
                     .join("/")
             ),
-            json!({
-                "samples": rep.samples,
-                "sampling": p.sampling.name(),
-                "lambda": p.lambda,
-                "weight": p.weight.name(),
-                "solve_levels": rep.solve_levels,
-                "usable_observations": rep.usable_observations,
-                "rms_log_residual": rep.rms_log_residual,
-            }),
+            with_report(
+                json!({
+                    "sampling": p.sampling.name(),
+                    "lambda": p.lambda,
+                    "weight": p.weight.name(),
+                }),
+                rep,
+            ),
         ),
         (hdrkit_calibrate::Method::Robertson(p), MethodReport::Robertson(rep)) => (
             format!(
@@ -253,15 +252,7 @@ fn describe(
                 rep.pixels_used,
                 rep.changes.last().copied().unwrap_or(0.0)
             ),
-            json!({
-                "iterations": rep.iterations,
-                "converged": rep.converged,
-                "changes": rep.changes,
-                "levels": rep.levels,
-                "observed_levels": rep.observed_levels,
-                "pixels_used": rep.pixels_used,
-                "weight": p.weight.name(),
-            }),
+            with_report(json!({ "weight": p.weight.name() }), rep),
         ),
         (hdrkit_calibrate::Method::Mitsunaga(p), MethodReport::Mitsunaga(rep)) => (
             format!(
@@ -276,18 +267,7 @@ fn describe(
                     String::new()
                 }
             ),
-            json!({
-                "order": rep.order,
-                "coefficients": rep.coefficients,
-                "orders": rep.orders.iter().map(|o| json!({
-                    "order": o.order, "error": o.error, "rms": o.rms, "relative_error": o.relative_error,
-                    "iterations": o.iterations, "converged": o.converged,
-                })).collect::<Vec<_>>(),
-                "nominal_ratios": rep.nominal_ratios,
-                "ratios": rep.ratios,
-                "samples": rep.samples,
-                "sampling": p.sampling.name(),
-            }),
+            with_report(json!({ "sampling": p.sampling.name() }), rep),
         ),
         _ => (method.label(), json!({})),
     }
@@ -320,15 +300,10 @@ pub fn calibrate(
     )?;
     let auto = done.auto().map(|a| {
         say(format!("automatic calibration: {}", a.summary()));
-        let scores: Vec<serde_json::Value> = a
-            .scores
-            .iter()
-            .map(|s| json!({ "calibration": s.calibration, "merge": s.merge, "psnr_db": s.psnr_db, "held_out_scored": s.scored_folds, "failure": s.failure }))
-            .collect();
         json!({
             "chosen": a.method.name(),
             "chosen_settings": a.method.label(),
-            "candidates": scores,
+            "candidates": a.scores,
             "held_out_frames": a.folds,
             "subsample_step": a.step,
         })

@@ -215,12 +215,11 @@ fn histogram(ctx: &Ctx, a: HistogramArgs) -> Result<()> {
             a.percentiles.0, a.percentiles.1
         ));
     }
-    let hist: serde_json::Value = serde_json::from_str(&data.to_json())?;
     ctx.emit(json!({
         "command": "picture histogram",
         "input": a.io.input,
         "output": a.io.output,
-        "histogram": hist,
+        "histogram": data,
     }));
     Ok(())
 }

@@ -1,6 +1,6 @@
 //! `hdrkit polar`: polarization cameras — angle planes, Stokes maps, single-shot HDR, dynamic range.
 
-use crate::common::{is_png, say, Ctx, Format, Outputs, Pair};
+use crate::common::{is_png, say, with_report, Ctx, Format, Outputs, Pair};
 use anyhow::Result;
 use clap::{Args as ClapArgs, Subcommand};
 use hdrkit_core::{CodeImage, Radiance, Response};
@@ -480,24 +480,14 @@ fn stokes(ctx: &Ctx, a: StokesArgs) -> Result<()> {
         range.base_db,
         range.max_db
     ));
-    ctx.emit(json!({
-        "command": "polar stokes",
-        "width": rep.width,
-        "height": rep.height,
-        "channels": rep.channels,
-        "values": rep.values,
-        "dark": rep.dark,
-        "clipped": rep.clipped,
-        "dop_clamped": rep.dop_clamped,
-        "valid": rep.valid,
-        "mean_dop": rep.mean_dop,
-        "mean_aop_deg": rep.mean_aop.to_degrees(),
-        "dynamic_range": {
-            "units": range.units, "bits": range.bits, "base_db": range.base_db,
-            "mean_db": range.mean_db, "max_db": range.max_db,
-            "mean_gain_bits": range.mean_gain_bits, "max_gain_bits": range.max_gain_bits,
-        },
-    }));
+    ctx.emit(with_report(
+        json!({
+            "command": "polar stokes",
+            "mean_aop_deg": rep.mean_aop.to_degrees(),
+            "dynamic_range": range,
+        }),
+        &rep,
+    ));
     Ok(())
 }
 
@@ -593,25 +583,15 @@ fn hdr(ctx: &Ctx, a: HdrArgs) -> Result<()> {
         r.radiance_range.0,
         r.radiance_range.1
     ));
-    ctx.emit(json!({
-        "command": "polar hdr",
-        "method": r.method.name(),
-        "t0": r.t0,
-        "units": r.units,
-        "channels": r.channels,
-        "width": radiance.width(),
-        "height": radiance.height(),
-        "valid": r.valid,
-        "clipped_high": r.clipped_high,
-        "clipped_low": r.clipped_low,
-        "eq13_values": r.eq13_values,
-        "completed": r.completed,
-        "filled": r.filled,
-        "fill_low_confidence": r.fill_low_confidence,
-        "mean_dop": r.mean_dop,
-        "radiance_range": [r.radiance_range.0, r.radiance_range.1],
-        "output": a.output,
-    }));
+    ctx.emit(with_report(
+        json!({
+            "command": "polar hdr",
+            "width": radiance.width(),
+            "height": radiance.height(),
+            "output": a.output,
+        }),
+        r,
+    ));
     Ok(())
 }
 
@@ -634,16 +614,7 @@ fn dr_table(ctx: &Ctx, a: DrTableArgs) -> Result<()> {
         "bits": a.bits,
         "base_db": pol::base_dynamic_range_db(a.bits),
         "db_definition": "20·log10(E_θ[t_max/t_min]); mean_unit_gain_db = E_θ[20·log10(t_max/t_min)]",
-        "rows": rows.iter().map(|r| json!({
-            "dop": r.dop,
-            "gain_bits": r.mean_bits,
-            "gain_bits_std": r.std_bits,
-            "gain_bits_min": r.min_bits,
-            "gain_bits_max": r.max_bits,
-            "gain_db": r.gain_db,
-            "mean_unit_gain_db": r.mean_unit_gain_db,
-            "dynamic_range_db": r.dynamic_range_db,
-        })).collect::<Vec<_>>(),
+        "rows": rows,
     }));
     Ok(())
 }
@@ -752,11 +723,6 @@ fn ground_truth(ctx: &Ctx, a: TruthArgs) -> Result<()> {
             f.measured_ratio.unwrap_or(f64::NAN)
         ));
     }
-    let rel = |r: &Option<repro::RelDiff>| {
-        r.as_ref().map(
-            |r| json!({ "samples": r.samples, "median": r.median, "p90": r.p90, "mean": r.mean }),
-        )
-    };
     if let Some(h) = &truth.model.hdr {
         say(format!(
             "model check (Eq. 15): HDR(0°)+HDR(90°) vs HDR(45°)+HDR(135°) differ by {:.2}% median, {:.2}% at the 90th percentile",
@@ -773,7 +739,7 @@ fn ground_truth(ctx: &Ctx, a: TruthArgs) -> Result<()> {
             "name": f.name, "time": f.time, "duplicate_of": frames[*d].name,
             "measured_ratio": f.measured_ratio, "nominal_ratio": f.nominal_ratio,
         })).collect::<Vec<_>>(),
-        "model_check": { "codes": rel(&truth.model.codes), "hdr": rel(&truth.model.hdr) },
+        "model_check": { "codes": truth.model.codes, "hdr": truth.model.hdr },
         "output": a.output,
     }));
     Ok(())

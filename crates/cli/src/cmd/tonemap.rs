@@ -1,6 +1,6 @@
 //! `hdrkit tonemap`: a radiance map to an 8- or 16-bit picture.
 
-use crate::common::{kinds, read_radiance, say, Ctx, Format, Outputs, RepeatArgs};
+use crate::common::{kinds, read_radiance, say, with_report, Ctx, Format, Outputs, RepeatArgs};
 use anyhow::Result;
 use clap::Args as ClapArgs;
 use hdrkit_tonemap as tm;
@@ -175,35 +175,24 @@ fn resolve(a: &Args, kind: OperatorKind) -> Result<(Operator, Option<Encoding>)>
         .map_err(crate::common::tonemap_error)
 }
 
-/// The figures the JSON report gives for each operator.
+/// The JSON report's figures: the operator's settings, with its report laid in.
 fn figures(op: &Operator, report: &Report) -> Value {
-    match (op, report) {
-        (Operator::Reinhard(_), Report::Reinhard(r)) => {
-            json!({ "log_average": r.log_average, "white": r.white, "key": r.key })
+    let settings = match op {
+        Operator::ReinhardLocal(p) => json!({ "phi": p.phi, "epsilon": p.epsilon }),
+        Operator::Devlin(p) => json!({ "intensity": p.intensity, "light_adapt": p.light_adapt,
+            "color_adapt": p.color_adapt }),
+        Operator::Drago(p) => json!({ "bias": p.bias }),
+        Operator::Retina(p) => {
+            json!({ "gamma": p.gamma, "clip_low": p.t_low, "clip_high": p.t_high })
         }
-        (Operator::ReinhardLocal(p), Report::ReinhardLocal(r)) => json!({
-            "log_average": r.log_average, "key": r.key, "white": r.white,
-            "pixels_per_scale": r.scale_counts, "phi": p.phi, "epsilon": p.epsilon,
-        }),
-        (Operator::Devlin(p), Report::Devlin(r)) => json!({ "key": r.key, "contrast": r.contrast,
-            "intensity": p.intensity, "light_adapt": p.light_adapt, "color_adapt": p.color_adapt }),
-        (Operator::Drago(p), Report::Drago(r)) => json!({ "bias": p.bias,
-            "world_adaptation": r.world_adaptation, "max_adapted": r.max_adapted }),
-        (Operator::Mantiuk(_), Report::Mantiuk(r)) => json!({ "levels": r.levels,
-            "iterations": r.iterations, "relative_residual": r.relative_residual,
-            "converged": r.converged }),
-        (Operator::Retina(p), Report::Retina(r)) => json!({ "gamma": p.gamma,
-            "clip_low": p.t_low, "clip_high": p.t_high, "low": r.low, "high": r.high,
-            "input_max": r.input_max, "input_mean": r.input_mean }),
-        (Operator::Clahe(p, _), Report::Clahe(r)) => json!({ "clip_limit": p.clip_limit,
-            "tiles": [p.tiles.0, p.tiles.1], "black": r.black, "white": r.white,
-            "stops": r.stops, "levels": r.levels }),
-        (Operator::Exposure(p), Report::Exposure(r)) => {
-            json!({ "ev": p.ev, "factor": r.factor, "statistic": r.statistic })
+        Operator::Clahe(p, _) => {
+            json!({ "clip_limit": p.clip_limit, "tiles": [p.tiles.0, p.tiles.1] })
         }
-        (Operator::Gamma(p), _) => json!({ "gamma": p.gamma }),
-        _ => Value::Null,
-    }
+        Operator::Exposure(p) => json!({ "ev": p.ev }),
+        Operator::Gamma(p) => json!({ "gamma": p.gamma }),
+        _ => json!({}),
+    };
+    with_report(settings, report)
 }
 
 pub fn run(ctx: &Ctx, a: Args) -> Result<()> {

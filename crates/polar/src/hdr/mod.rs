@@ -96,6 +96,7 @@ pub use reference::{reconstruct, reconstruct_with_polarization};
 
 /// Figures of one reconstruction (what `--json` prints).
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct HdrReport {
     /// Method used.
     pub method: HdrMethod,

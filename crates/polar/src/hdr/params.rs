@@ -54,6 +54,14 @@ impl std::fmt::Display for HdrMethod {
     }
 }
 
+/// Serialised as its [`HdrMethod::name`].
+#[cfg(feature = "serde")]
+impl serde::Serialize for HdrMethod {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
 /// Per-sample weights of Eq. 13 (and of Eq. 16's pairs), see the module docs.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub enum Weighting {
