@@ -16,6 +16,7 @@ pub mod filter;
 mod image;
 pub mod limits;
 mod named;
+pub mod pixel_flags;
 mod response;
 mod stack;
 pub mod stats;

@@ -4,8 +4,8 @@
 use std::path::Path;
 
 use hdrkit_core::{CodeData, CodeImage, Radiance, Response};
+use hdrkit_io::MosaicFormat;
 use hdrkit_photometric::{Calibration, Encoding, Exposure, Fit, Model};
-use hdrkit_polar::MosaicFormat;
 use hdrkit_video::{RawVideoInfo, RawVideoReader, RawVideoWriter};
 
 use crate::mutate::InputKind;
@@ -104,7 +104,7 @@ pub const TARGETS: &[Target] = &[
     },
     Target {
         name: "polar_raw",
-        about: "headerless polarization mosaics: hdrkit_polar::read_mosaic / read_raw with fuzzed \
+        about: "headerless polarization mosaics: hdrkit_io::read_mosaic / read_raw with fuzzed \
                 width, height, bits and byte order (18 parameter bytes)",
         kind: InputKind::Binary,
         ext: "raw",
@@ -119,7 +119,7 @@ pub const TARGETS: &[Target] = &[
     },
     Target {
         name: "polar_mosaic",
-        about: "PNG/TIFF polarization mosaics: hdrkit_polar::read_mosaic with a fuzzed declared \
+        about: "PNG/TIFF polarization mosaics: hdrkit_io::read_mosaic with a fuzzed declared \
                 depth (1 parameter byte)",
         kind: InputKind::Binary,
         ext: "png",
@@ -514,11 +514,11 @@ fn run_polar_raw(path: &Path, params: &[u8]) -> Outcome {
         bits: Some(bits),
         big_endian,
     };
-    let a = hdrkit_polar::read_mosaic(path, &fmt).map(drop).map_err(msg);
+    let a = hdrkit_io::read_mosaic(path, &fmt).map(drop).map_err(msg);
     let b = if big_endian {
-        hdrkit_polar::read_raw_with(path, w, h, bits, true)
+        hdrkit_io::read_raw_with(path, w, h, bits, true)
     } else {
-        hdrkit_polar::read_raw(path, w, h, bits)
+        hdrkit_io::read_raw(path, w, h, bits)
     };
     a.and(b.map(drop).map_err(msg))
 }
@@ -548,7 +548,7 @@ fn run_polar_mosaic(path: &Path, params: &[u8]) -> Outcome {
         bits: (params[0] != 0).then_some(params[0]),
         big_endian: false,
     };
-    hdrkit_polar::read_mosaic(path, &fmt).map(drop).map_err(msg)
+    hdrkit_io::read_mosaic(path, &fmt).map(drop).map_err(msg)
 }
 
 fn seeds_hkrv(dir: &Path) -> Vec<Vec<u8>> {

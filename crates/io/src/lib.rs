@@ -37,6 +37,7 @@ mod error;
 mod exif;
 pub mod exposures;
 pub mod inputs;
+pub mod mono;
 pub mod openexr;
 mod outputs;
 pub mod pfm;
@@ -50,6 +51,10 @@ pub use codes::{read_codes, write_codes, write_png8};
 pub use error::{IoError, Result};
 pub use exif::{read_exif, ExifExposure};
 pub use exposures::{load_stack, parse_times, read_exposure_list, resolve_times};
+pub use mono::{
+    decode_raw, is_raw_path, raw_bytes_per_sample, read_angle_set, read_mosaic, read_raw,
+    read_raw_with, write_raw, MosaicFormat,
+};
 pub use outputs::{
     abort_outputs, check_output, check_outputs, create_output_dir, OutputTransaction,
 };

@@ -16,10 +16,11 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use hdrkit_core::{CodeImage, Response};
+use hdrkit_io::{read_mosaic, MosaicFormat};
 use hdrkit_polar::{
-    read_mosaic, reconstruct, reconstruct_mosaic, reconstruct_mosaic_into, split_superpixel,
-    stokes_codes, stokes_mosaic, stokes_mosaic_into, HdrParams, HdrResult, MosaicFormat,
-    MosaicLayout, StokesMaps, StokesParams,
+    reconstruct, reconstruct_mosaic, reconstruct_mosaic_into, split_superpixel, stokes_codes,
+    stokes_mosaic, stokes_mosaic_into, HdrParams, HdrResult, MosaicLayout, StokesMaps,
+    StokesParams,
 };
 use std::path::PathBuf;
 

@@ -13,9 +13,6 @@ pub enum PolarError {
     /// A parameter outside its domain.
     #[error("{0}")]
     Parameter(String),
-    /// A file could not be read or written (the message names it).
-    #[error(transparent)]
-    Io(#[from] hdrkit_io::IoError),
     /// An error of the shared types.
     #[error(transparent)]
     Core(#[from] hdrkit_core::CoreError),

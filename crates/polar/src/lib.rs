@@ -25,7 +25,6 @@ mod layout;
 mod mosaic;
 mod pictures;
 mod range;
-mod raw;
 mod shot;
 mod simulate;
 mod stokes;
@@ -42,21 +41,14 @@ pub use itm::{codes_to_unit, expand, ItmMethod, ItmParams};
 pub use layout::MosaicLayout;
 pub use mosaic::{
     codes_to_radiance, crop_to_even, demosaic_angle_bayer, demosaic_bayer, demosaic_bayer_radiance,
-    demosaic_bilinear, demosaic_bilinear_radiance, linearise_planes, read_angle_set,
-    split_colour_superpixel, split_superpixel, split_superpixel_radiance, BayerPattern,
+    demosaic_bilinear, demosaic_bilinear_radiance, linearise_planes, split_colour_superpixel,
+    split_superpixel, split_superpixel_radiance, BayerPattern,
 };
-pub use pictures::{
-    aop_colour, aop_picture, dop_picture, hdr_polarization_maps, hsv_to_rgb, validity_picture,
-    AopPictureOptions, AopWeight, DopPictureOptions,
-};
+pub use pictures::{hdr_polarization_maps, validity_picture};
 pub use range::{
     base_dynamic_range_db, expected_gain, expected_gain_table, unit_dynamic_range_db,
     unit_gain_bits, unit_range_map, unit_range_report, ExpectedGain, RangeReport,
     MAX_DOP_FOR_RANGE, TABLE_I_BITS, TABLE_I_DOPS,
-};
-pub use raw::{
-    decode_raw, is_raw_path, raw_bytes_per_sample, read_mosaic, read_raw, read_raw_with, write_raw,
-    MosaicFormat,
 };
 pub use shot::{single_shot_hdr, Demosaic, Shot, ShotHdr};
 pub use simulate::{mosaic_from_angles, ramp_fields, render_angles, render_mosaic, PolarizedLight};

@@ -16,12 +16,9 @@
 use crate::angles::{AngleCodes, AngleRadiance};
 use crate::error::{PolarError, Result};
 use crate::layout::MosaicLayout;
-use crate::raw::{read_mosaic, MosaicFormat};
 use hdrkit_core::{CodeData, CodeImage, Radiance, Response};
-use hdrkit_io::IoError;
 use rayon::prelude::*;
 use std::fmt;
-use std::path::Path;
 use std::str::FromStr;
 
 /// A read-only view of one-channel mosaic samples, for the generic kernels.
@@ -551,40 +548,6 @@ pub fn linearise_planes(
     let p = planes.planes();
     let planes = AngleRadiance::new([lin(&p[0]), lin(&p[1]), lin(&p[2]), lin(&p[3])])?;
     Ok((planes, lut[last]))
-}
-
-/// Reads four per-angle frames (0°, 45°, 90°, 135°, in that order) as one set: each file is
-/// already one angle plane (e.g. `polarization_hdr_xie2023/window/<µs>_<angle>.raw`, 1224×1024
-/// 8-bit, still Bayer RGGB — demosaic with [`demosaic_angle_bayer`]). Each is read by
-/// [`read_mosaic`] with `fmt`; fails, naming the file, when one cannot be read or differs from
-/// the 0° frame in size or depth.
-pub fn read_angle_set(paths: [&Path; 4], fmt: &MosaicFormat) -> hdrkit_io::Result<AngleCodes> {
-    let planes = [
-        read_mosaic(paths[0], fmt)?,
-        read_mosaic(paths[1], fmt)?,
-        read_mosaic(paths[2], fmt)?,
-        read_mosaic(paths[3], fmt)?,
-    ];
-    for (i, p) in planes.iter().enumerate().skip(1) {
-        let a = &planes[0];
-        if (p.width(), p.height(), p.bits()) != (a.width(), a.height(), a.bits()) {
-            return Err(IoError::Decode {
-                path: paths[i].to_path_buf(),
-                msg: format!(
-                    "this {}° frame is {}x{} at {} bits, the 0° frame {} is {}x{} at {} bits",
-                    crate::angles::ANGLES_DEG[i],
-                    p.width(),
-                    p.height(),
-                    p.bits(),
-                    paths[0].display(),
-                    a.width(),
-                    a.height(),
-                    a.bits()
-                ),
-            });
-        }
-    }
-    Ok(AngleCodes::new(planes).expect("checked above"))
 }
 
 #[cfg(test)]

@@ -30,9 +30,9 @@ use rayon::prelude::*;
 use std::f32::consts::{FRAC_PI_2, PI};
 
 /// Flag: `S0 ≤ dark_floor`; DoP is 0 and AoP undefined (stored as 0).
-pub const FLAG_DARK: u8 = 1;
+pub const FLAG_DARK: u8 = hdrkit_core::pixel_flags::DARK;
 /// Flag: at least one of the four samples is clipped; DoP and AoP are unreliable.
-pub const FLAG_CLIPPED: u8 = 2;
+pub const FLAG_CLIPPED: u8 = hdrkit_core::pixel_flags::CLIPPED;
 /// Flag: DoP was above 1 before clamping (noise, misregistration or clipping).
 pub const FLAG_DOP_CLAMPED: u8 = 4;
 

@@ -11,6 +11,10 @@
 //! comparisons therefore exclude the outer one-pixel frame (one cell of the super-pixel planes).
 
 use hdrkit_core::{testdata, CodeData, CodeImage, Radiance};
+use hdrkit_io::{
+    raw_bytes_per_sample, read_angle_set, read_mosaic, read_raw, read_raw_with, write_raw,
+    MosaicFormat,
+};
 use hdrkit_polar::*;
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
@@ -420,7 +424,10 @@ fn colour_planes_agree_with_polanalyser_and_opencv() {
         bits: Some(8),
         big_endian: false,
     };
-    let set = read_angle_set([&files[0], &files[1], &files[2], &files[3]], &fmt).unwrap();
+    let set = AngleCodes::new(
+        read_angle_set([&files[0], &files[1], &files[2], &files[3]], &fmt).unwrap(),
+    )
+    .unwrap();
     let (w, h) = (set.width(), set.height());
     let rgb = demosaic_angle_bayer(&set, BayerPattern::Rggb).unwrap();
 
@@ -694,7 +701,7 @@ fn raw_round_trip_and_errors() {
     let a = tmp.path().join("a.png");
     hdrkit_io::write_codes(&a, &CodeImage::from_u8(w, h, 1, vec![1; 24]).unwrap()).unwrap();
     let f = MosaicFormat::default();
-    assert_eq!(read_angle_set([&a, &a, &a, &a], &f).unwrap().width(), w);
+    assert_eq!(read_angle_set([&a, &a, &a, &a], &f).unwrap()[2].width(), w);
     let e = read_angle_set([&a, &a, &small, &a], &f)
         .unwrap_err()
         .to_string();

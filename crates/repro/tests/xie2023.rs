@@ -11,7 +11,8 @@
 //! 198359 µs one, SOURCE.md) must be found from the data and dropped.
 
 use hdrkit_core::Response;
-use hdrkit_polar::{read_raw, AngleCodes};
+use hdrkit_io::read_raw;
+use hdrkit_polar::AngleCodes;
 use hdrkit_repro::{ground_truth, table_ii, SweepFrame, TableParams, TruthParams};
 use std::time::Instant;
 

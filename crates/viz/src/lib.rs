@@ -11,12 +11,14 @@
 //!   optional iso-luminance contours every n stops.
 //! - [`radiance_histogram`]: log2 luminance in ¼-stop bins around the median (or a stated
 //!   reference), with the percentiles and the dynamic range between them marked; the bins
-//!   themselves from [`histogram_data`] (with [`StopHistogram::to_json`]).
+//!   themselves from [`histogram_data`] (serialisable with the `serde` feature).
 //! - [`contact_sheet`]: an exposure stack as labelled thumbnails ([`exposure_label`] writes
 //!   `1/30 s`), downscaled by area averaging in linear light ([`box_resize`]), with the result
 //!   beside them, larger.
 //! - [`plot_heatmap`]: a labelled matrix of scores as coloured cells with the values printed,
 //!   the best cell outlined and a colour bar (the exposure-pair study of seed 002 Fig. 4.6).
+//! - [`dop_picture`], [`aop_picture`]: polarization maps as grey or a colour map (DoP) and a hue
+//!   wheel weighted by the DoP (AoP), dark and clipped pixels marked from per-pixel flags.
 //! - [`encode_png`]: the image as PNG bytes (the CLI writes files through hdrkit-io).
 //!
 //! # How it draws
@@ -51,6 +53,7 @@ mod font;
 mod heatmap;
 mod histogram;
 mod plot;
+mod polarization;
 mod raster;
 mod response;
 
@@ -72,6 +75,10 @@ pub use histogram::{
 /// `image`).
 pub use image::RgbImage;
 pub use plot::{plot_lines, Axis, LegendPos, LineStyle, PlotOptions, Scale, Series};
+pub use polarization::{
+    aop_colour, aop_picture, dop_picture, hsv_to_rgb, AopPictureOptions, AopWeight,
+    DopPictureOptions,
+};
 pub use raster::{Rgb, MAX_TITLE_CHARS};
 pub use response::{channel_color, plot_response, response_plot_png, ResponsePlot};
 

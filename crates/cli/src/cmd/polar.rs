@@ -86,8 +86,8 @@ pub struct MosaicArgs {
 }
 
 impl PolarInput {
-    fn format(&self) -> pol::MosaicFormat {
-        pol::MosaicFormat {
+    fn format(&self) -> hdrkit_io::MosaicFormat {
+        hdrkit_io::MosaicFormat {
             width: self.fmt.width,
             height: self.fmt.height,
             bits: self.fmt.bits,
@@ -104,15 +104,13 @@ impl PolarInput {
     fn shot(&self) -> Result<pol::Shot> {
         match self.inputs.len() {
             1 => Ok(pol::Shot::Mosaic(
-                pol::read_mosaic(&self.inputs[0], &self.format())?,
+                hdrkit_io::read_mosaic(&self.inputs[0], &self.format())?,
                 self.layout()?,
             )),
             4 => {
                 let p: Vec<&Path> = self.inputs.iter().map(PathBuf::as_path).collect();
-                Ok(pol::Shot::Planes(pol::read_angle_set(
-                    [p[0], p[1], p[2], p[3]],
-                    &self.format(),
-                )?))
+                let planes = hdrkit_io::read_angle_set([p[0], p[1], p[2], p[3]], &self.format())?;
+                Ok(pol::Shot::Planes(pol::AngleCodes::new(planes)?))
             }
             n => anyhow::bail!(
                 "give one mosaic or four per-angle images (0°, 45°, 90°, 135°), not {n} files"
@@ -181,7 +179,7 @@ pub struct StokesArgs {
     pub aop: Option<PathBuf>,
     #[arg(long, help = format!(
         "DoP shown at full scale in the --dop/--aop pictures (natural scenes: 0.3-0.5 shows \
-         more) [default: {}]", pol::DopPictureOptions::default().max_dop))]
+         more) [default: {}]", hdrkit_viz::DopPictureOptions::default().max_dop))]
     pub max_dop: Option<f32>,
     /// Colour input: one set of maps from the luminance instead of one per channel.
     #[arg(long)]
@@ -377,9 +375,10 @@ fn write_dop_aop(
 ) -> Result<()> {
     if let Some(p) = dop {
         if is_png(p) {
-            let pic = pol::dop_picture(
-                maps,
-                &pol::DopPictureOptions {
+            let pic = hdrkit_viz::dop_picture(
+                &maps.dop,
+                &maps.flags,
+                &hdrkit_viz::DopPictureOptions {
                     max_dop,
                     ..Default::default()
                 },
@@ -392,9 +391,11 @@ fn write_dop_aop(
     }
     if let Some(p) = aop {
         if is_png(p) {
-            let pic = pol::aop_picture(
-                maps,
-                &pol::AopPictureOptions {
+            let pic = hdrkit_viz::aop_picture(
+                &maps.aop,
+                &maps.dop,
+                &maps.flags,
+                &hdrkit_viz::AopPictureOptions {
                     max_dop,
                     ..Default::default()
                 },
@@ -422,7 +423,7 @@ fn stokes(ctx: &Ctx, a: StokesArgs) -> Result<()> {
         .check(&a.input.inputs)?;
     let max_dop = a
         .max_dop
-        .unwrap_or(pol::DopPictureOptions::default().max_dop);
+        .unwrap_or(hdrkit_viz::DopPictureOptions::default().max_dop);
     if !(max_dop > 0.0 && max_dop <= 1.0) {
         anyhow::bail!("--max-dop must be in (0, 1], got {max_dop}");
     }

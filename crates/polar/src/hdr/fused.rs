@@ -1083,7 +1083,7 @@ mod tests {
             "fruits_IMX250MZR.png",
             "polarizer_IMX250MZR.png",
         ] {
-            let m = crate::raw::read_mosaic(&dir.join(name), &Default::default()).unwrap();
+            let m = hdrkit_io::read_mosaic(&dir.join(name), &Default::default()).unwrap();
             for (what, p) in [
                 ("default", HdrParams::default()),
                 (

@@ -5,11 +5,11 @@
 //! the code in the low bits (LSB-aligned, as machine-vision SDKs write Mono10/Mono12/Mono16
 //! unpacked). Packed formats (Mono12p) are not read.
 //!
-//! Every error names the file (these functions return [`hdrkit_io::IoError`], whose variants all
+//! Every error names the file (these functions return [`IoError`], whose variants all
 //! carry the path).
 
+use crate::IoError;
 use hdrkit_core::{CodeData, CodeImage};
-use hdrkit_io::IoError;
 use std::path::Path;
 
 /// How to read a mosaic file: the CLI's `--width/--height/--bits/--big-endian`.
@@ -52,12 +52,7 @@ pub fn raw_bytes_per_sample(bits: u8) -> usize {
 /// Fails, naming the file, when it cannot be read, when its size is not
 /// `width · height · bytes_per_sample` (the message says which depth or width the size would fit,
 /// when one does), or when a code exceeds `2^bits − 1` (the message gives the first such pixel).
-pub fn read_raw(
-    path: &Path,
-    width: usize,
-    height: usize,
-    bits: u8,
-) -> hdrkit_io::Result<CodeImage> {
+pub fn read_raw(path: &Path, width: usize, height: usize, bits: u8) -> crate::Result<CodeImage> {
     read_raw_with(path, width, height, bits, false)
 }
 
@@ -68,8 +63,8 @@ pub fn read_raw_with(
     height: usize,
     bits: u8,
     big_endian: bool,
-) -> hdrkit_io::Result<CodeImage> {
-    let bytes = hdrkit_io::inputs::read(path).map_err(|e| IoError::Io {
+) -> crate::Result<CodeImage> {
+    let bytes = crate::inputs::read(path).map_err(|e| IoError::Io {
         path: path.to_path_buf(),
         source: e,
     })?;
@@ -161,7 +156,7 @@ pub fn decode_raw(
 
 /// Writes `img` (one channel) as a headerless frame with the layout [`read_raw_with`] reads:
 /// 1 byte per sample up to 8 bits, 2 bytes (little- or big-endian) above.
-pub fn write_raw(path: &Path, img: &CodeImage, big_endian: bool) -> hdrkit_io::Result<()> {
+pub fn write_raw(path: &Path, img: &CodeImage, big_endian: bool) -> crate::Result<()> {
     if img.channels() != 1 {
         return Err(IoError::Encode {
             path: path.to_path_buf(),
@@ -182,7 +177,7 @@ pub fn write_raw(path: &Path, img: &CodeImage, big_endian: bool) -> hdrkit_io::R
             })
             .collect(),
     };
-    hdrkit_io::write_atomic_bytes(path, &bytes)
+    crate::write_atomic_bytes(path, &bytes)
 }
 
 /// Whether `path` names a headerless frame (`.raw` or `.bin`, any case).
@@ -194,12 +189,12 @@ pub fn is_raw_path(path: &Path) -> bool {
 
 /// Reads a one-channel sensor frame (a polarization mosaic, or one angle file of a set): a
 /// headerless `.raw`/`.bin` with `fmt`'s size, depth and byte order, or a PNG/TIFF through
-/// [`hdrkit_io::read_codes`] whose codes are then declared at `fmt.bits`.
+/// [`read_codes`](crate::read_codes) whose codes are then declared at `fmt.bits`.
 ///
 /// Fails, naming the file, for a `.raw` without width and height, an image with more than one
 /// channel (a mosaic is a single plane of sensor samples), a size that differs from a given
 /// width/height, or codes above the declared depth.
-pub fn read_mosaic(path: &Path, fmt: &MosaicFormat) -> hdrkit_io::Result<CodeImage> {
+pub fn read_mosaic(path: &Path, fmt: &MosaicFormat) -> crate::Result<CodeImage> {
     if is_raw_path(path) {
         let (Some(w), Some(h)) = (fmt.width, fmt.height) else {
             return Err(IoError::Unsupported {
@@ -209,7 +204,7 @@ pub fn read_mosaic(path: &Path, fmt: &MosaicFormat) -> hdrkit_io::Result<CodeIma
         };
         return read_raw_with(path, w, h, fmt.bits.unwrap_or(8), fmt.big_endian);
     }
-    let img = hdrkit_io::read_codes(path)?;
+    let img = crate::read_codes(path)?;
     if img.channels() != 1 {
         return Err(decode_err(
             path,
@@ -249,6 +244,42 @@ pub fn read_mosaic(path: &Path, fmt: &MosaicFormat) -> hdrkit_io::Result<CodeIma
         }
         _ => Ok(img),
     }
+}
+
+/// The polarization angles of a per-angle frame set, in the order [`read_angle_set`] takes them.
+pub const ANGLE_SET_DEG: [u32; 4] = [0, 45, 90, 135];
+
+/// Reads four per-angle frames (0°, 45°, 90°, 135°, in that order) as one set: each file is
+/// already one angle plane (e.g. `polarization_hdr_xie2023/window/<µs>_<angle>.raw`, 1224×1024
+/// 8-bit, still Bayer RGGB). Each is read by [`read_mosaic`] with `fmt`; fails, naming the file,
+/// when one cannot be read or differs from the 0° frame in size or depth.
+pub fn read_angle_set(paths: [&Path; 4], fmt: &MosaicFormat) -> crate::Result<[CodeImage; 4]> {
+    let planes = [
+        read_mosaic(paths[0], fmt)?,
+        read_mosaic(paths[1], fmt)?,
+        read_mosaic(paths[2], fmt)?,
+        read_mosaic(paths[3], fmt)?,
+    ];
+    for (i, p) in planes.iter().enumerate().skip(1) {
+        let a = &planes[0];
+        if (p.width(), p.height(), p.bits()) != (a.width(), a.height(), a.bits()) {
+            return Err(decode_err(
+                paths[i],
+                format!(
+                    "this {}° frame is {}x{} at {} bits, the 0° frame {} is {}x{} at {} bits",
+                    ANGLE_SET_DEG[i],
+                    p.width(),
+                    p.height(),
+                    p.bits(),
+                    paths[0].display(),
+                    a.width(),
+                    a.height(),
+                    a.bits()
+                ),
+            ));
+        }
+    }
+    Ok(planes)
 }
 
 #[cfg(test)]
