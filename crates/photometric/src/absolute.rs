@@ -12,9 +12,13 @@
 //! interval, default every patch) set the scale; the report gives the mean relative error
 //! `|s·v − L| / L` inside that range and, separately, outside it.
 
+use crate::calibration::Calibration;
 use crate::csv;
+use crate::encoding::Encoding;
 use crate::error::{PhotometricError, Result};
-use hdrkit_core::Radiance;
+use crate::fit::{fit, Model, Point};
+use crate::report::Row;
+use hdrkit_core::{Radiance, Response};
 use std::path::Path;
 
 /// One measured patch: a pixel box under one illumination condition.
@@ -285,6 +289,129 @@ pub fn absolute_calibration(
     })
 }
 
+/// How [`calibrate_patches`] turns patch readings into cd/m².
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PatchOptions {
+    /// `None` (default): one scale (the seed's absolute calibration of a recovered response);
+    /// `Some(model)`: a parametric fit of the readings (codes) to the measured luminance.
+    pub model: Option<Model>,
+    /// The calibrated luminance range, cd/m² (default: every patch's, or for a fit the range
+    /// of the patches it used).
+    pub range: Option<(f64, f64)>,
+}
+
+/// What [`calibrate_patches`] found.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PatchCalibration {
+    /// The calibration file's content (notes: what is outside the calibrated range).
+    pub calibration: Calibration,
+    /// The errors against the patches, inside and outside the calibrated range.
+    pub errors: ErrorSummary,
+    /// One row per patch for Figures 4–5 and Table 1.
+    pub rows: Vec<Row>,
+    /// cd/m² per unit of relative value (`None` for a fit).
+    pub scale: Option<f64>,
+}
+
+/// The absolute calibration protocol (seed §3.3–§4.4): `values[i]` is patch `i`'s mean camera
+/// value (relative radiance, or decoded codes for a fit), `codes[i]` its mean camera output for
+/// the table (`None` where not known). With a model, the patches inside the range are fitted and
+/// every patch's luminance comes from the fit; without one, the scale of
+/// [`absolute_calibration`] applies to `response` (the recovered response, `None` for radiance
+/// maps). `encoding` is the one the calibration file records.
+pub fn calibrate_patches(
+    patches: &[PatchBox],
+    values: &[Option<f64>],
+    codes: &[Option<f64>],
+    encoding: &Encoding,
+    response: Option<&Response>,
+    opts: &PatchOptions,
+) -> Result<PatchCalibration> {
+    if codes.len() != values.len() {
+        return Err(PhotometricError::Parameter(format!(
+            "{} camera values with {} camera outputs",
+            values.len(),
+            codes.len()
+        )));
+    }
+    let row = |measured: f64, code: Option<f64>, recovered, fitted| Row {
+        measured,
+        code,
+        recovered,
+        fitted,
+    };
+    let (mut calibration, errors, rows, scale) = match opts.model {
+        Some(model) => {
+            let inside = |l: f64| opts.range.is_none_or(|(lo, hi)| l >= lo && l <= hi);
+            let points: Vec<Point> = patches
+                .iter()
+                .zip(values)
+                .filter(|(p, _)| inside(p.luminance))
+                .filter_map(|(p, v)| {
+                    v.map(|code| Point {
+                        code,
+                        luminance: p.luminance,
+                    })
+                })
+                .collect();
+            let f = fit(model, &points).map_err(|e| {
+                PhotometricError::Parameter(format!(
+                    "fitting {} patches in range: {e}",
+                    points.len()
+                ))
+            })?;
+            let camera: Vec<Option<f64>> = values
+                .iter()
+                .map(|v| v.and_then(|c| f.luminance(c)))
+                .collect();
+            let range = opts.range.unwrap_or(f.luminance_range);
+            let errors = summarise(patches, &camera, range);
+            let rows = patches
+                .iter()
+                .zip(codes)
+                .zip(&camera)
+                .map(|((p, &c), &l)| row(p.luminance, c, None, l))
+                .collect();
+            let mut cal = Calibration::from_fit(encoding, &f);
+            cal.luminance_range = [range.0, range.1];
+            cal.mean_relative_error = errors.mean_relative_error_in_range;
+            (cal, errors, rows, None)
+        }
+        None => {
+            let r = absolute_calibration(patches, values, opts.range)?;
+            let rows = r
+                .errors
+                .patches
+                .iter()
+                .zip(codes)
+                .map(|(p, &c)| row(p.measured, c, p.camera, None))
+                .collect();
+            let cal = Calibration::from_response(
+                encoding,
+                response,
+                r.scale,
+                r.errors.range,
+                patches.len(),
+                r.errors.mean_relative_error_in_range,
+            );
+            (cal, r.errors, rows, Some(r.scale))
+        }
+    };
+    if let Some(e) = errors.mean_relative_error_out_of_range {
+        calibration.notes.push(format!(
+            "outside the calibrated range: {} patches, mean relative error {:.1}%",
+            errors.patches_out_of_range,
+            100.0 * e
+        ));
+    }
+    Ok(PatchCalibration {
+        calibration,
+        errors,
+        rows,
+        scale,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -298,6 +425,48 @@ mod tests {
             h: 1,
             luminance: l,
         }
+    }
+
+    #[test]
+    fn the_protocol_scales_a_response_or_fits_the_codes() {
+        // Relative values exactly L/10, one patch far outside the range and 20 % off: the scale
+        // is 10, the range's error 0, the outsider's 20 %, and the file says so.
+        let ps: Vec<PatchBox> = [10.0, 20.0, 40.0, 1000.0].map(patch).to_vec();
+        let values = [Some(1.0), Some(2.0), Some(4.0), Some(120.0)];
+        let codes = [Some(3.0), None, Some(5.0), None];
+        let enc = Encoding::Linear { bits: 12 };
+        let opts = PatchOptions {
+            range: Some((5.0, 50.0)),
+            ..Default::default()
+        };
+        let r = calibrate_patches(&ps, &values, &codes, &enc, None, &opts).unwrap();
+        assert!((r.scale.unwrap() - 10.0).abs() < 1e-12);
+        assert!((r.calibration.scale - 10.0).abs() < 1e-12);
+        assert!(r.errors.mean_relative_error_in_range < 1e-12);
+        assert!((r.errors.mean_relative_error_out_of_range.unwrap() - 0.2).abs() < 1e-12);
+        assert_eq!(r.rows.len(), 4);
+        assert_eq!((r.rows[0].code, r.rows[1].code), (Some(3.0), None));
+        assert!((r.rows[3].recovered.unwrap() - 1200.0).abs() < 1e-9);
+        assert!(r.calibration.notes[0].contains("outside the calibrated range: 1 patches"));
+
+        // Codes exactly 2·L + 5 fitted linearly inside the range; the fit's prediction for the
+        // outsider (code 2·1000 + 5) is exact too, and there is no scale.
+        let values: Vec<Option<f64>> = ps.iter().map(|p| Some(2.0 * p.luminance + 5.0)).collect();
+        let fit = PatchOptions {
+            model: Some(Model::Linear),
+            ..opts
+        };
+        let r = calibrate_patches(&ps, &values, &values, &enc, None, &fit).unwrap();
+        assert_eq!(r.scale, None);
+        let f = r.calibration.fit.as_ref().unwrap();
+        assert!(
+            (f.a - 2.0).abs() < 1e-9 && (f.b - 5.0).abs() < 1e-9,
+            "{f:?}"
+        );
+        assert!((r.rows[3].fitted.unwrap() - 1000.0).abs() < 1e-6);
+        assert_eq!(r.calibration.luminance_range, [5.0, 50.0]);
+        // Mismatched lengths are refused.
+        assert!(calibrate_patches(&ps, &values, &codes[..2], &enc, None, &fit).is_err());
     }
 
     #[test]

@@ -28,7 +28,10 @@ pub mod fit;
 pub mod report;
 pub mod sensor;
 
-pub use absolute::{absolute_calibration, read_patches, AbsoluteReport, PatchBox};
+pub use absolute::{
+    absolute_calibration, calibrate_patches, read_patches, AbsoluteReport, PatchBox,
+    PatchCalibration, PatchOptions,
+};
 pub use calibration::Calibration;
 pub use encoding::{Encoding, MantissaExponent};
 pub use error::{PhotometricError, Result};

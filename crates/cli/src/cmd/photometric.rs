@@ -399,85 +399,23 @@ fn calibrate_cmd(ctx: &Ctx, a: CalibrateArgs) -> Result<()> {
         }
     };
     let enc = encoding.unwrap_or(Encoding::Linear { bits: 16 });
-    let (cal, summary, rows, scale) = if let Some(model) = a.model {
-        let range = a.range;
-        let inside = |l: f64| range.is_none_or(|(lo, hi)| l >= lo && l <= hi);
-        let points: Vec<ph::Point> = patches
-            .iter()
-            .zip(&measured.values)
-            .filter(|(p, _)| inside(p.luminance))
-            .filter_map(|(p, v)| {
-                v.map(|code| ph::Point {
-                    code,
-                    luminance: p.luminance,
-                })
-            })
-            .collect();
-        let f = ph::fit(model, &points).with_context(|| {
-            format!(
-                "{}: fitting {} patches in range",
-                a.patches.display(),
-                points.len()
-            )
-        })?;
-        let camera: Vec<Option<f64>> = measured
-            .values
-            .iter()
-            .map(|v| v.and_then(|c| f.luminance(c)))
-            .collect();
-        let range = a.range.unwrap_or(f.luminance_range);
-        let s = ph::absolute::summarise(&patches, &camera, range);
-        let rows = patches
-            .iter()
-            .zip(&measured.codes)
-            .zip(&camera)
-            .map(|((p, c), l)| Row {
-                measured: p.luminance,
-                code: *c,
-                recovered: None,
-                fitted: *l,
-            })
-            .collect::<Vec<_>>();
-        let mut cal = Calibration::from_fit(&enc, &f);
-        cal.luminance_range = [range.0, range.1];
-        cal.mean_relative_error = s.mean_relative_error_in_range;
-        (cal, s, rows, None)
-    } else {
-        let r = ph::absolute_calibration(&patches, &measured.values, a.range)
-            .with_context(|| a.patches.display().to_string())?;
-        let rows = r
-            .errors
-            .patches
-            .iter()
-            .zip(&measured.codes)
-            .map(|(p, c)| Row {
-                measured: p.measured,
-                code: *c,
-                recovered: p.camera,
-                fitted: None,
-            })
-            .collect::<Vec<_>>();
-        let cal = Calibration::from_response(
-            &enc,
-            response.as_ref(),
-            r.scale,
-            r.errors.range,
-            patches.len(),
-            r.errors.mean_relative_error_in_range,
-        );
-        (cal, r.errors, rows, Some(r.scale))
-    };
-    let mut cal = cal;
-    cal.notes.extend(notes);
-    cal.notes
-        .push(format!("patches from {}", a.patches.display()));
-    if let Some(e) = summary.mean_relative_error_out_of_range {
-        cal.notes.push(format!(
-            "outside the calibrated range: {} patches, mean relative error {:.1}%",
-            summary.patches_out_of_range,
-            100.0 * e
-        ));
-    }
+    let done = ph::calibrate_patches(
+        &patches,
+        &measured.values,
+        &measured.codes,
+        &enc,
+        response.as_ref(),
+        &ph::PatchOptions {
+            model: a.model,
+            range: a.range,
+        },
+    )
+    .with_context(|| a.patches.display().to_string())?;
+    let (mut cal, summary, rows, scale) = (done.calibration, done.errors, done.rows, done.scale);
+    // The inputs' notes first, then the protocol's.
+    notes.push(format!("patches from {}", a.patches.display()));
+    notes.append(&mut cal.notes);
+    cal.notes = notes;
     cal.write(&a.output)?;
     say(format!("wrote {}", a.output.display()));
     a.reports.write(&rows, "absolute calibration", "output")?;
