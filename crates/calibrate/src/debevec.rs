@@ -288,26 +288,10 @@ mod tests {
     fn gamma_stack(gamma: f64) -> ExposureStack {
         let (w, h) = (64, 32);
         let times = [0.0625, 0.25, 1.0, 4.0, 16.0];
-        let frames = times
-            .iter()
-            .map(|&t| {
-                let data = (0..w * h)
-                    .map(|i| {
-                        let e = 10f64.powf(
-                            -2.5 + 3.0 * (i % w) as f64 / w as f64
-                                + 0.3 * (i / w) as f64 / h as f64,
-                        );
-                        ((e * t).min(1.0).powf(1.0 / gamma) * 255.0).round() as u8
-                    })
-                    .collect();
-                Frame {
-                    image: CodeImage::from_u8(w, h, 1, data).unwrap(),
-                    time: t,
-                    name: format!("t{t}"),
-                }
-            })
-            .collect();
-        ExposureStack::new(frames).unwrap()
+        hdrkit_testkit::stack_from_fn(w, h, 8, &times, |i, t| {
+            let e = hdrkit_testkit::log_ramp(i, w, h);
+            ((e * t).min(1.0).powf(1.0 / gamma) * 255.0).round() as u32
+        })
     }
 
     #[test]

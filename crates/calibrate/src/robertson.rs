@@ -801,36 +801,18 @@ mod tests {
     /// (128 × 32 pixels).
     fn gamma_stack(bits: u8, even_only: bool) -> ExposureStack {
         let (w, h) = (128, 32);
-        let top = ((1u32 << bits) - 1) as f64;
+        let top = hdrkit_testkit::top_code(bits);
         // About a stop apart, in uneven steps (equal ratios leave the curve undetermined).
         let times = [0.05, 0.11, 0.3, 0.55, 1.3, 2.9, 6.1, 16.0];
-        let frames = times
-            .iter()
-            .map(|&t| {
-                let codes = (0..w * h).map(|i| {
-                    let e = 10f64.powf(
-                        -2.5 + 3.0 * (i % w) as f64 / w as f64 + 0.3 * (i / w) as f64 / h as f64,
-                    );
-                    let z = ((e * t).min(1.0).powf(1.0 / 2.2) * top).round() as u32;
-                    if even_only {
-                        z & !1
-                    } else {
-                        z
-                    }
-                });
-                let data = if bits <= 8 {
-                    CodeData::U8(codes.map(|z| z as u8).collect())
-                } else {
-                    CodeData::U16(codes.map(|z| z as u16).collect())
-                };
-                Frame {
-                    image: CodeImage::new(w, h, 1, bits, data).unwrap(),
-                    time: t,
-                    name: format!("t{t}"),
-                }
-            })
-            .collect();
-        ExposureStack::new(frames).unwrap()
+        hdrkit_testkit::stack_from_fn(w, h, bits, &times, |i, t| {
+            let e = hdrkit_testkit::log_ramp(i, w, h);
+            let z = ((e * t).min(1.0).powf(1.0 / 2.2) * top).round() as u32;
+            if even_only {
+                z & !1
+            } else {
+                z
+            }
+        })
     }
 
     #[test]

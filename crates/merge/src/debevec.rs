@@ -245,21 +245,9 @@ mod tests {
     use hdrkit_core::{CodeImage, Frame};
 
     fn stack_from(e: &[f64], times: &[f64]) -> ExposureStack {
-        let frames = times
-            .iter()
-            .map(|&t| {
-                let data = e
-                    .iter()
-                    .map(|&v| ((v * t / 2.0).min(1.0) * 255.0).round() as u8)
-                    .collect();
-                Frame {
-                    image: CodeImage::from_u8(e.len(), 1, 1, data).unwrap(),
-                    time: t,
-                    name: format!("{t}"),
-                }
-            })
-            .collect();
-        ExposureStack::new(frames).unwrap()
+        hdrkit_testkit::stack_from_fn(e.len(), 1, 8, times, |i, t| {
+            ((e[i] * t / 2.0).min(1.0) * 255.0).round() as u32
+        })
     }
 
     #[test]

@@ -392,37 +392,10 @@ mod tests {
     use hdrkit_core::{no_progress, CodeImage, Frame};
 
     fn stack_from(e: &[f64], times: &[f64], bits: u8) -> ExposureStack {
-        let top = ((1u32 << bits) - 1) as f64;
-        let frames = times
-            .iter()
-            .map(|&t| {
-                let codes = e.iter().map(|&v| ((v * t / 2.0).min(1.0) * top).round());
-                let image = if bits <= 8 {
-                    CodeImage::new(
-                        e.len(),
-                        1,
-                        1,
-                        bits,
-                        CodeData::U8(codes.map(|v| v as u8).collect()),
-                    )
-                } else {
-                    CodeImage::new(
-                        e.len(),
-                        1,
-                        1,
-                        bits,
-                        CodeData::U16(codes.map(|v| v as u16).collect()),
-                    )
-                }
-                .unwrap();
-                Frame {
-                    image,
-                    time: t,
-                    name: format!("{t}"),
-                }
-            })
-            .collect();
-        ExposureStack::new(frames).unwrap()
+        let top = hdrkit_testkit::top_code(bits);
+        hdrkit_testkit::stack_from_fn(e.len(), 1, bits, times, |i, t| {
+            ((e[i] * t / 2.0).min(1.0) * top).round() as u32
+        })
     }
 
     #[test]

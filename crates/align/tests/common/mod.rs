@@ -3,7 +3,6 @@
 #![allow(dead_code)]
 
 use hdrkit_core::{CodeData, CodeImage, ExposureStack, Frame, Radiance};
-use std::path::PathBuf;
 
 /// SplitMix64: a tiny deterministic generator, so the tests need no `rand`.
 pub struct Rng(pub u64);
@@ -88,23 +87,6 @@ pub fn moved_stack(
     ExposureStack::new(frames).unwrap()
 }
 
-/// Debevec's memorial series as OpenCV ships it (16 frames, 484 × 714, 8-bit RGB; list.txt holds
-/// 1/t), or `None` (with a SKIPPED message) when the shared data is absent.
-pub fn memorial() -> Option<ExposureStack> {
-    let dir: PathBuf = hdrkit_core::testdata::dir("opencv_hdr_testdata/exposures")?;
-    let list = std::fs::read_to_string(dir.join("list.txt")).unwrap();
-    let frames = list
-        .lines()
-        .filter(|l| !l.trim().is_empty())
-        .map(|l| {
-            let mut it = l.split_whitespace();
-            let (name, inv) = (it.next().unwrap(), it.next().unwrap());
-            Frame {
-                image: hdrkit_io::read_codes(&dir.join(name)).unwrap(),
-                time: 1.0 / inv.parse::<f64>().unwrap(),
-                name: name.to_string(),
-            }
-        })
-        .collect();
-    Some(ExposureStack::new(frames).unwrap())
-}
+/// Debevec's memorial series as OpenCV ships it (16 frames, 484 × 714, 8-bit RGB), or `None`
+/// (with a SKIPPED message) when the shared data is absent.
+pub use hdrkit_testkit::opencv_memorial as memorial;

@@ -5,38 +5,17 @@ pub mod hdr;
 pub mod peer;
 
 use hdrkit::core::{ExposureStack, Frame, Radiance, Response};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-/// The frames of OpenCV's HDR test stack in `dir` (`opencv_hdr_testdata`) with their exposure
-/// times, in list order; its list.txt holds 1/t (see its SOURCE.md).
-pub fn opencv_exposures(dir: &Path) -> Vec<(PathBuf, f64)> {
-    let list = std::fs::read_to_string(dir.join("exposures/list.txt")).unwrap();
-    list.lines()
-        .filter(|l| !l.trim().is_empty())
-        .map(|l| {
-            let mut it = l.split_whitespace();
-            let name = it.next().unwrap();
-            let inv: f64 = it.next().unwrap().parse().unwrap();
-            (dir.join("exposures").join(name), 1.0 / inv)
-        })
-        .collect()
-}
+// Not every test uses them.
+#[allow(unused_imports)]
+pub use hdrkit_testkit::{opencv_exposures, opencv_stack};
 
 /// Debevec's Memorial Church exposures (`debevec_memorial/exposures.txt`: 16 frames, 32 s to
 /// 1/1024 s) as (file, seconds), in list order; `None` after testdata's SKIPPED line when absent.
 pub fn memorial_exposures() -> Option<Vec<(PathBuf, f64)>> {
     let dir = hdrkit::core::testdata::dir("debevec_memorial")?;
     Some(hdrkit::io::read_exposure_list(&dir.join("exposures.txt")).unwrap())
-}
-
-/// OpenCV's HDR test stack (all of [`opencv_exposures`], or the frames `pick`).
-pub fn opencv_stack(dir: &Path, pick: Option<&[usize]>) -> ExposureStack {
-    let all = opencv_exposures(dir);
-    let chosen: Vec<(PathBuf, f64)> = match pick {
-        Some(idx) => idx.iter().map(|&i| all[i].clone()).collect(),
-        None => all,
-    };
-    hdrkit::io::load_stack(&chosen).unwrap()
 }
 
 /// The same stack with every code widened to 16 bits (× 257), as OpenCV's depth test does.
