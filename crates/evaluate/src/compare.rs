@@ -221,7 +221,7 @@ impl CompareOptions {
         ]
         .iter()
         .any(|&m| want(m));
-        let checks: [(&'static str, bool, bool, &'static str); 5] = [
+        let checks: [(&'static str, bool, bool, &'static str); 7] = [
             (
                 "peak",
                 self.peak.is_some(),
@@ -246,6 +246,18 @@ impl CompareOptions {
                 absolute && !pictures && !self.absolute && !seed,
                 "the PU21 and cvvdp metrics of radiance that is neither absolute nor on the \
                  seed's display",
+            ),
+            (
+                "absolute",
+                self.absolute,
+                absolute && !pictures,
+                "the PU21 and cvvdp metrics of radiance",
+            ),
+            (
+                "seed_display",
+                self.seed_display,
+                (absolute && !any_picture) || want(Metric::Cvvdp),
+                "the PU21 metrics of two radiance maps and the cvvdp metric",
             ),
             (
                 "display_peak",
@@ -809,6 +821,33 @@ mod tests {
             ..peak
         };
         assert!(run(rad(), rad(), psnr).is_ok());
+        // Absolute luminance and the seed's display mean nothing to two pictures' PSNR/SSIM, nor
+        // to the log2 error of radiance.
+        for (o, name) in [
+            (
+                CompareOptions {
+                    absolute: true,
+                    ..Default::default()
+                },
+                "absolute",
+            ),
+            (
+                CompareOptions {
+                    seed_display: true,
+                    ..Default::default()
+                },
+                "seed_display",
+            ),
+        ] {
+            let e = run(pic(), pic(), o.clone()).unwrap_err();
+            assert!(e.starts_with(&format!("{name} applies only to")), "{e}");
+            let log = CompareOptions {
+                metrics: vec![Metric::Log],
+                ..o.clone()
+            };
+            assert!(run(rad(), rad(), log).is_err());
+            assert!(run(rad(), rad(), o).is_ok());
+        }
     }
 
     #[test]
