@@ -27,7 +27,7 @@ pub use method::{calibrate, Calibration, Method, MethodReport};
 pub use mitsunaga::{calibrate_mitsunaga, MitsunagaParams, MitsunagaReport};
 pub use options::{
     calibrate_with, CalibrateOptions, Calibrated, MethodKind, Plan, SamplingKind,
-    DEFAULT_OPTION_PERCENTILE_STEP, DEFAULT_PATCH_RADIUS,
+    DEFAULT_OPTION_PERCENTILE_STEP, DEFAULT_PATCH_RADIUS, DEFAULT_SAMPLING_SEED,
 };
 pub use robertson::{calibrate_robertson, RobertsonParams, RobertsonReport};
 pub use sampling::{observe, select_samples, select_samples_with, Exclusion, Samples, Sampling};

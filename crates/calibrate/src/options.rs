@@ -85,6 +85,8 @@ pub const DEFAULT_PATCH_RADIUS: usize = 1;
 /// Percentile step (percent) when percentile sampling is asked for without one: every percent,
 /// Mitsunaga–Nayar's default density.
 pub const DEFAULT_OPTION_PERCENTILE_STEP: f64 = 1.0;
+/// Seed of random and patch sampling when none is given.
+pub const DEFAULT_SAMPLING_SEED: u64 = 0;
 
 /// The options of one calibration; `None` (or `false`) is "not given": the method's default.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -317,7 +319,7 @@ impl CalibrateOptions {
 
     /// The sampling these options describe, or `default` when none was asked for.
     fn sampling_or(&self, default: Sampling) -> Sampling {
-        let seed = self.seed.unwrap_or(0);
+        let seed = self.seed.unwrap_or(DEFAULT_SAMPLING_SEED);
         match self.sampling {
             None => match default {
                 Sampling::Patches { radius, .. } => Sampling::Patches {

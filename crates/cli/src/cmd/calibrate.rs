@@ -116,22 +116,27 @@ pub struct CalibArgs {
     /// quantiles).
     #[arg(long, value_parser = crate::common::kinds::<SamplingKind>(SamplingKind::NAMES))]
     pub sampling: Option<SamplingKind>,
-    /// Patch half-width r for patch sampling (default 1: 3×3 patches).
-    #[arg(long, value_name = "R")]
+    #[arg(long, value_name = "R", help = format!(
+        "Patch half-width r for patch sampling ((2r+1)² patches) [default: {}]",
+        hdrkit_calibrate::DEFAULT_PATCH_RADIUS))]
     pub patch_radius: Option<usize>,
-    /// Step between percentiles for percentile sampling, in percent (default 1; the stereo seed
-    /// uses 5).
-    #[arg(long, value_name = "PERCENT")]
+    #[arg(long, value_name = "PERCENT", help = format!(
+        "Step between percentiles for percentile sampling, in percent (the stereo seed uses {}) \
+         [default: {}]",
+        hdrkit_calibrate::sampling::DEFAULT_PERCENTILE_STEP,
+        hdrkit_calibrate::DEFAULT_OPTION_PERCENTILE_STEP))]
     pub percentile_step: Option<f64>,
-    /// Quantile levels for histogram sampling (default 256).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", help = format!(
+        "Quantile levels for histogram sampling [default: {}]",
+        hdrkit_calibrate::sampling::DEFAULT_HISTOGRAM_QUANTILES))]
     pub quantiles: Option<usize>,
     /// Never sample pixels of this colour in any frame (codes R,G,B), e.g. the pure-blue border
     /// fill of registered stacks: --exclude-fill 0,0,255.
     #[arg(long, value_name = "R,G,B", value_parser = parse_rgb)]
     pub exclude_fill: Option<[u16; 3]>,
-    /// Seed of random and patch sampling (default 0).
-    #[arg(long)]
+    #[arg(long, help = format!(
+        "Seed of random and patch sampling [default: {}]",
+        hdrkit_calibrate::DEFAULT_SAMPLING_SEED))]
     pub seed: Option<u64>,
     /// Code weight (Debevec and Robertson; with `merge`, the merge's too): hat (Debevec & Malik,
     /// 0 at both ends), triangle (OpenCV's, never 0), robertson (Robertson's Gaussian, 0 at both
@@ -139,8 +144,9 @@ pub struct CalibArgs {
     /// for Robertson.
     #[arg(long)]
     pub weight: Option<Weight>,
-    /// Mitsunaga: highest polynomial order tried (default 10).
-    #[arg(long)]
+    #[arg(long, help = format!(
+        "Mitsunaga: highest polynomial order tried [default: {}]",
+        hdrkit_calibrate::MitsunagaParams::default().max_order))]
     pub max_order: Option<usize>,
     /// Mitsunaga: use this order instead of selecting one.
     #[arg(long)]
@@ -148,8 +154,9 @@ pub struct CalibArgs {
     /// Mitsunaga: refine the exposure ratios (for approximate times).
     #[arg(long)]
     pub refine_ratios: bool,
-    /// Robertson: iteration limit (default 30).
-    #[arg(long)]
+    #[arg(long, help = format!(
+        "Robertson: iteration limit [default: {}]",
+        hdrkit_calibrate::RobertsonParams::default().max_iter))]
     pub max_iter: Option<usize>,
     /// Robertson: OpenCV's settings (every pixel, its L1-sum stopping rule with threshold 0.01,
     /// no acceleration) instead of hdrkit's.

@@ -213,11 +213,13 @@ pub struct HdrArgs {
     /// --full-well/--read-noise).
     #[arg(long, value_parser = parse_weighting)]
     pub weighting: Option<pol::Weighting>,
-    /// Full-well capacity in electrons, for --weighting noise (default 20000).
-    #[arg(long)]
+    #[arg(long, help = format!(
+        "Full-well capacity in electrons, for --weighting noise [default: {}]",
+        pol::NoiseModel::default().full_well))]
     pub full_well: Option<f64>,
-    /// Read noise in electrons, for --weighting noise (default 5).
-    #[arg(long)]
+    #[arg(long, help = format!(
+        "Read noise in electrons, for --weighting noise [default: {}]",
+        pol::NoiseModel::default().read_noise))]
     pub read_noise: Option<f64>,
     /// Units with two or more saturated (or dark) pixels cannot tell their own polarization:
     /// by default they borrow d and θ from the determined units around them (a normalised

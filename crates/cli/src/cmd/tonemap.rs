@@ -47,14 +47,15 @@ pub struct Args {
     /// Reinhard: choose the white point from the image's dynamic range (Reinhard JGT 2002).
     #[arg(long)]
     pub auto_white: bool,
-    /// Reinhard local: sharpening φ (default 8).
-    #[arg(long)]
+    #[arg(long, help = format!("Reinhard local: sharpening φ [default: {}]",
+        tm::ReinhardLocalParams::default().phi))]
     pub phi: Option<f32>,
-    /// Reinhard local: scale-selection threshold ε (default 0.05).
-    #[arg(long)]
+    #[arg(long, help = format!("Reinhard local: scale-selection threshold ε [default: {}]",
+        tm::ReinhardLocalParams::default().epsilon))]
     pub epsilon: Option<f32>,
-    /// Devlin: intensity f = e^-intensity (-8..8, default 0).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true, help = format!(
+        "Devlin: intensity f = e^-intensity (-8..8) [default: {}]",
+        tm::DevlinParams::default().intensity))]
     pub intensity: Option<f32>,
     /// Devlin: light adaptation (0 global .. 1 per pixel, the default).
     #[arg(long)]
@@ -62,8 +63,8 @@ pub struct Args {
     /// Devlin: chromatic adaptation (0 luminance, the default .. 1 per channel).
     #[arg(long)]
     pub color_adapt: Option<f32>,
-    /// Drago: bias b (0.7..0.9, default 0.85).
-    #[arg(long)]
+    #[arg(long, help = format!("Drago: bias b (0.7..0.9) [default: {}]",
+        tm::DragoParams::default().bias))]
     pub bias: Option<f32>,
     /// Mantiuk: contrast-mapping factor, default 0.3 (devlin: contrast m; default from the
     /// image's key).
@@ -76,20 +77,26 @@ pub struct Args {
     /// operator's, mantiuk 0.8, retina 1/2.2 for its display-encoded output, others 1).
     #[arg(long)]
     pub saturation: Option<f32>,
-    /// Retina: lower luminance quantile clipped before the stretch (default 0.001).
-    #[arg(long)]
+    #[arg(long, help = format!(
+        "Retina: lower luminance quantile clipped before the stretch [default: {}]",
+        tm::RetinaParams::default().t_low))]
     pub clip_low: Option<f64>,
-    /// Retina: upper luminance quantile clipped before the stretch (default 0.999).
-    #[arg(long)]
+    #[arg(long, help = format!(
+        "Retina: upper luminance quantile clipped before the stretch [default: {}]",
+        tm::RetinaParams::default().t_high))]
     pub clip_high: Option<f64>,
-    /// CLAHE clip limit (OpenCV's clipLimit, default 40; 0 disables clipping).
-    #[arg(long)]
+    #[arg(long, help = format!(
+        "CLAHE clip limit (OpenCV's clipLimit; 0 disables clipping) [default: {}]",
+        tm::ClaheParams::default().clip_limit))]
     pub clip_limit: Option<f64>,
-    /// CLAHE tile grid, columns x rows (default 8x8).
-    #[arg(long, value_parser = parse_tiles)]
+    #[arg(long, value_parser = parse_tiles, help = {
+        let (c, r) = tm::ClaheParams::default().tiles;
+        format!("CLAHE tile grid, columns x rows [default: {c}x{r}]")
+    })]
     pub tiles: Option<(usize, usize)>,
-    /// Exposure in stops (operator exposure; default 0).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true, help = format!(
+        "Exposure in stops (operator exposure) [default: {}]",
+        tm::ExposureParams::default().ev))]
     pub ev: Option<f32>,
     /// Exposure: meter the log-average luminance to 18% grey before --ev.
     #[arg(long)]

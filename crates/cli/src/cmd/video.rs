@@ -74,7 +74,7 @@ pub struct PreviewArgs {
     /// Frames per second of the .mp4.
     #[arg(long, default_value_t = hdrkit_video::DEFAULT_PREVIEW_FPS)]
     pub fps: f64,
-    /// Exposure compensation in stops, after metering (default 0; exposure only).
+    /// Exposure compensation in stops, after metering (none by default; exposure only).
     #[arg(long, allow_hyphen_values = true)]
     pub ev: Option<f32>,
     /// Tone mapping: exposure (metered, smoothed over frames; the default) or retina (the
