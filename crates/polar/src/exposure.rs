@@ -51,17 +51,7 @@ pub fn equivalent_exposure_maps(
             "exposure time t0 = {t0} is not a positive finite number"
         )));
     }
-    if !dop.same_size(aop) || dop.channels() != aop.channels() {
-        return Err(PolarError::Mismatch(format!(
-            "DoP map is {}x{}x{}, AoP map {}x{}x{}",
-            dop.width(),
-            dop.height(),
-            dop.channels(),
-            aop.width(),
-            aop.height(),
-            aop.channels()
-        )));
-    }
+    crate::range::check_maps(dop, aop)?;
     let n = dop.data().len();
     let mut t: [Vec<f32>; 4] = std::array::from_fn(|_| vec![0f32; n]);
     let [a, b, c, e] = &mut t;

@@ -216,7 +216,8 @@ pub fn unit_range_report(dop: &Image<f32>, aop: &Image<f32>, bits: u8) -> Result
     })
 }
 
-fn check_maps(dop: &Image<f32>, aop: &Image<f32>) -> Result<()> {
+/// DoP and AoP maps agree in size and channels (a [`PolarError::Mismatch`] naming both if not).
+pub(crate) fn check_maps(dop: &Image<f32>, aop: &Image<f32>) -> Result<()> {
     if !dop.same_size(aop) || dop.channels() != aop.channels() {
         return Err(PolarError::Mismatch(format!(
             "DoP map is {}x{}x{}, AoP map {}x{}x{}",
