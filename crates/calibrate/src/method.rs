@@ -62,8 +62,9 @@ impl Method {
     }
 }
 
-/// The method-specific part of a [`Calibration`].
+/// The method-specific part of a [`Calibration`] (serialised as the inner report's fields).
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize), serde(untagged))]
 pub enum MethodReport {
     /// What Debevec's solve saw.
     Debevec(DebevecReport),

@@ -165,6 +165,10 @@ impl CodeImage {
     pub fn data(&self) -> &CodeData {
         &self.data
     }
+    /// The code values, without a copy (e.g. to hand them to another array type).
+    pub fn into_data(self) -> CodeData {
+        self.data
+    }
     /// Number of pixels.
     pub fn pixel_count(&self) -> usize {
         self.width * self.height
