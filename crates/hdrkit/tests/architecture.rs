@@ -26,6 +26,9 @@ fn dependencies(manifest: &str) -> BTreeSet<String> {
                     .take_while(|c| c.is_ascii_alphanumeric())
                     .collect();
                 deps.insert(name);
+            } else if line.starts_with("hdrkit ") || line.starts_with("hdrkit.") {
+                // The facade itself (the Python package binds it).
+                deps.insert("hdrkit".into());
             }
         }
     }

@@ -1,0 +1,163 @@
+"""hdrkit for Python: calibrated high-dynamic-range imaging on numpy arrays.
+
+Every function calls hdrkit's Rust library once, with the GIL released; arrays are H×W×C in RGB
+order (``channel_order="bgr"`` for OpenCV's order), uint8/uint16 codes or float32 radiance.
+Options are keyword arguments whose defaults are the library's (the papers'); an option the chosen
+method does not use is an error, never ignored. Errors hdrkit reports are :class:`HdrkitError`
+with the library's message; a wrong dtype or type is a ``TypeError``, a wrong shape or layout a
+``ValueError``.
+
+>>> import hdrkit
+>>> cal = hdrkit.calibrate(images, times, method="debevec")
+>>> hdr = hdrkit.merge(images, times, response=cal.response)
+>>> png = hdrkit.tonemap(hdr.radiance, operator="reinhard").picture
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from typing import Any, Optional, Sequence
+
+import numpy as np
+
+from . import _hdrkit
+from ._hdrkit import HdrkitError
+
+__all__ = [
+    "HdrkitError",
+    "Calibration",
+    "Merged",
+    "Tonemapped",
+    "read",
+    "write",
+    "calibrate",
+    "merge",
+    "tonemap",
+]
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """A recovered inverse camera response.
+
+    ``response`` is levels × channels float64, f⁻¹ of every code (the CSV's columns);
+    ``method`` the method that ran (``auto`` names its choice); ``report`` the library's report
+    (samples, residuals, iterations... by method), ``repairs`` what was made monotonic.
+    """
+
+    response: np.ndarray
+    method: str
+    report: dict = field(default_factory=dict)
+    repairs: list = field(default_factory=list)
+    auto: Optional[dict] = None
+
+
+@dataclass(frozen=True)
+class Merged:
+    """A merged radiance map: ``radiance`` H×W×C float32 (relative units per second),
+    ``uncertainty`` the relative standard error σ/x of every value (noise-optimal merge; None
+    for the others), ``report`` the clipping counts."""
+
+    radiance: np.ndarray
+    uncertainty: Optional[np.ndarray]
+    report: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Tonemapped:
+    """A tone-mapped picture: ``picture`` H×W×C uint8 (or uint16 at depth 16), encoded for
+    display; ``report`` what the operator measured (key, white point, ...)."""
+
+    picture: np.ndarray
+    operator: str
+    report: dict = field(default_factory=dict)
+
+
+def read(path: str, channel_order: str = "rgb") -> np.ndarray:
+    """Reads an image file: codes (uint8/uint16 H×W×C) from PNG, JPEG or integer TIFF; radiance
+    (float32 H×W×C) from .hdr, .exr, .pfm or float TIFF."""
+    return _hdrkit.read(str(path), channel_order)
+
+
+def write(path: str, image: np.ndarray, channel_order: str = "rgb", bits: Optional[int] = None) -> None:
+    """Writes an array atomically: float32 as radiance (.hdr, .exr, .pfm, .tif), uint8/uint16 as
+    codes (.png, .tif); ``bits`` declares the depth of uint16 codes (default 16)."""
+    _hdrkit.write(str(path), image, channel_order, bits)
+
+
+def calibrate(
+    images: Sequence[np.ndarray],
+    times: Sequence[float],
+    method: str = "debevec",
+    *,
+    bits: Optional[int] = None,
+    channel_order: str = "rgb",
+    **options: Any,
+) -> Calibration:
+    """Recovers the inverse response f⁻¹ from an exposure stack.
+
+    ``images``: H×W×C uint8/uint16 arrays of one scene; ``times``: their exposure times in
+    seconds; ``method``: debevec, robertson, mitsunaga or auto (each candidate scored by
+    leave-one-out exposure prediction). ``bits`` declares the code depth of uint16 images
+    (default 16). Options (the CLI's, by the same names; ``lambda_`` for λ): samples, lambda_,
+    sampling, patch_radius, percentile_step, quantiles, exclude_fill, seed, weight, max_order,
+    order, refine_ratios, max_iter, opencv_robertson.
+    """
+    response, chosen, report = _hdrkit.calibrate(
+        list(images), [float(t) for t in times], method, bits, channel_order, dict(options)
+    )
+    r = json.loads(report)
+    return Calibration(
+        response=response,
+        method=chosen,
+        report=r.get("method_report") or {},
+        repairs=r.get("repairs", []),
+        auto=r.get("auto"),
+    )
+
+
+def merge(
+    images: Sequence[np.ndarray],
+    times: Sequence[float],
+    response: Optional[np.ndarray] = None,
+    method: str = "noise-optimal",
+    *,
+    bits: Optional[int] = None,
+    channel_order: str = "rgb",
+    **options: Any,
+) -> Merged:
+    """Merges an exposure stack into radiance.
+
+    ``response``: levels × channels f⁻¹ (e.g. ``calibrate(...).response``); None calibrates the
+    stack with the library's default method first. ``method``: noise-optimal (the default:
+    weights from the noise model fitted to the stack, with the uncertainty map), debevec or
+    robertson. Options: weight (hat, triangle, robertson, gaussian[:σ]; debevec and robertson
+    only), shared_weight (debevec only).
+    """
+    if isinstance(response, Calibration):
+        response = response.response
+    radiance, uncertainty, report = _hdrkit.merge(
+        list(images), [float(t) for t in times], response, method, bits, channel_order, dict(options)
+    )
+    return Merged(radiance=radiance, uncertainty=uncertainty, report=json.loads(report))
+
+
+def tonemap(
+    radiance: np.ndarray,
+    operator: str = "reinhard",
+    *,
+    depth: int = 8,
+    channel_order: str = "rgb",
+    **options: Any,
+) -> Tonemapped:
+    """Tone maps a float32 radiance map to a display picture.
+
+    ``operator``: reinhard, reinhard-local, devlin, drago, mantiuk, retina, clahe, exposure or
+    gamma; ``depth``: 8 or 16 bits. Options (the CLI's, by the same names): key, auto_key, white,
+    auto_white, phi, epsilon, intensity, light_adapt, color_adapt, contrast, equalize, bias,
+    saturation, clip_low, clip_high, clip_limit, tiles, ev, auto_exposure, opencv, gamma.
+    """
+    picture, report = _hdrkit.tonemap(radiance, operator, depth, channel_order, dict(options))
+    r = json.loads(report)
+    return Tonemapped(picture=picture, operator=operator, report=r if isinstance(r, dict) else {})

@@ -1,0 +1,512 @@
+//! The native half of the `hdrkit` Python package: translations between numpy arrays and the
+//! library's types, and one call into each stage with the GIL released.
+//!
+//! Options arrive as keyword dictionaries and are laid over the library's option types here (an
+//! unknown keyword is a `TypeError`, a value the library refuses an `HdrkitError` with its
+//! message); the Python half (`python/hdrkit`) gives the functions their signatures, docstrings
+//! and result objects. Reports cross as JSON text of the library's serde reports.
+#![forbid(unsafe_code)]
+
+use hdrkit::calibrate::{calibrate_with, CalibrateOptions};
+use hdrkit::core::{CodeData, CodeImage, ExposureStack, Frame, Radiance, Response};
+use hdrkit::merge::{MergeOptions, UncertaintyKind};
+use hdrkit::tonemap::{OperatorKind, ToneOptions};
+use numpy::ndarray::{Array2, Array3};
+use numpy::{IntoPyArray, PyArray2, PyArray3, PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use pyo3::exceptions::{PyException, PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyDictMethods};
+use std::path::PathBuf;
+use std::str::FromStr;
+
+pyo3::create_exception!(
+    _hdrkit,
+    HdrkitError,
+    PyException,
+    "An error hdrkit reports: the message names the input and the problem."
+);
+
+fn fail(e: impl std::fmt::Display) -> PyErr {
+    HdrkitError::new_err(e.to_string())
+}
+
+/// An array's layout as (height, width, channels), refusing what is not an image.
+fn image_shape(shape: &[usize], contiguous: bool, what: &str) -> PyResult<(usize, usize, usize)> {
+    let (h, w, c) = match *shape {
+        [h, w] => (h, w, 1),
+        [h, w, c] => (h, w, c),
+        _ => {
+            return Err(PyValueError::new_err(format!(
+                "{what}: expected an H×W or H×W×C array, got {} dimensions",
+                shape.len()
+            )))
+        }
+    };
+    if !contiguous {
+        return Err(PyValueError::new_err(format!(
+            "{what}: the array is not C-contiguous (pass numpy.ascontiguousarray(a))"
+        )));
+    }
+    Ok((h, w, c))
+}
+
+/// Swaps the first and third channel of every pixel (RGB ↔ BGR) of a 3-channel buffer.
+fn swap_rb<T>(data: &mut [T], channels: usize) {
+    if channels == 3 {
+        data.chunks_exact_mut(3).for_each(|p| p.swap(0, 2));
+    }
+}
+
+/// A numpy image of codes (uint8, or uint16 of `bits` bits) as a [`CodeImage`].
+fn codes_of(a: &Bound<'_, PyAny>, bits: Option<u8>, bgr: bool, what: &str) -> PyResult<CodeImage> {
+    let image = if let Ok(arr) = a.extract::<PyReadonlyArrayDyn<'_, u8>>() {
+        let (h, w, c) = image_shape(arr.shape(), arr.is_c_contiguous(), what)?;
+        let mut data = arr.as_slice()?.to_vec();
+        if bgr {
+            swap_rb(&mut data, c);
+        }
+        CodeImage::new(w, h, c, bits.unwrap_or(8), CodeData::U8(data))
+    } else if let Ok(arr) = a.extract::<PyReadonlyArrayDyn<'_, u16>>() {
+        let (h, w, c) = image_shape(arr.shape(), arr.is_c_contiguous(), what)?;
+        let mut data = arr.as_slice()?.to_vec();
+        if bgr {
+            swap_rb(&mut data, c);
+        }
+        CodeImage::new(w, h, c, bits.unwrap_or(16), CodeData::U16(data))
+    } else {
+        return Err(PyTypeError::new_err(format!(
+            "{what}: expected a uint8 or uint16 numpy array, got {}",
+            describe(a)
+        )));
+    };
+    image.map_err(|e| PyValueError::new_err(format!("{what}: {e}")))
+}
+
+/// A numpy float32 image as [`Radiance`].
+fn radiance_of(a: &Bound<'_, PyAny>, bgr: bool, what: &str) -> PyResult<Radiance> {
+    let arr = a.extract::<PyReadonlyArrayDyn<'_, f32>>().map_err(|_| {
+        PyTypeError::new_err(format!(
+            "{what}: expected a float32 numpy array, got {} (use a.astype(numpy.float32))",
+            describe(a)
+        ))
+    })?;
+    let (h, w, c) = image_shape(arr.shape(), arr.is_c_contiguous(), what)?;
+    let mut data = arr.as_slice()?.to_vec();
+    if bgr {
+        swap_rb(&mut data, c);
+    }
+    Radiance::from_vec(w, h, c, data).map_err(|e| PyValueError::new_err(format!("{what}: {e}")))
+}
+
+/// What an argument is, for a TypeError: its numpy dtype, or its Python type.
+fn describe(a: &Bound<'_, PyAny>) -> String {
+    match a.getattr("dtype") {
+        Ok(d) => format!("an array of {d}"),
+        Err(_) => format!("a {}", a.get_type()),
+    }
+}
+
+/// Radiance as an H×W×C float32 array, without a copy.
+fn radiance_array(
+    py: Python<'_>,
+    mut r: Radiance,
+    bgr: bool,
+) -> PyResult<Bound<'_, PyArray3<f32>>> {
+    let (h, w, c) = (r.height(), r.width(), r.channels());
+    if bgr {
+        swap_rb(r.data_mut(), c);
+    }
+    let a = Array3::from_shape_vec((h, w, c), r.into_vec()).map_err(fail)?;
+    Ok(a.into_pyarray(py))
+}
+
+/// Codes as an H×W×C uint8 or uint16 array, without a copy.
+fn codes_array(py: Python<'_>, img: CodeImage, bgr: bool) -> PyResult<Bound<'_, PyAny>> {
+    let (h, w, c) = (img.height(), img.width(), img.channels());
+    Ok(match img.into_data() {
+        CodeData::U8(mut v) => {
+            if bgr {
+                swap_rb(&mut v, c);
+            }
+            let a = Array3::from_shape_vec((h, w, c), v).map_err(fail)?;
+            a.into_pyarray(py).into_any()
+        }
+        CodeData::U16(mut v) => {
+            if bgr {
+                swap_rb(&mut v, c);
+            }
+            let a = Array3::from_shape_vec((h, w, c), v).map_err(fail)?;
+            a.into_pyarray(py).into_any()
+        }
+    })
+}
+
+/// The library's channel of column `c` of an array in the caller's order.
+fn column(c: usize, channels: usize, bgr: bool) -> usize {
+    if bgr && channels == 3 {
+        2 - c
+    } else {
+        c
+    }
+}
+
+/// A response as a levels × channels float64 array (f⁻¹, as in the CSV), columns in the
+/// caller's channel order.
+fn response_array<'py>(
+    py: Python<'py>,
+    r: &Response,
+    bgr: bool,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let (levels, channels) = (r.levels(), r.channels());
+    let a = Array2::from_shape_fn((levels, channels), |(z, c)| {
+        r.channel(column(c, channels, bgr))[z]
+    });
+    Ok(a.into_pyarray(py))
+}
+
+/// A levels × channels float64 array (columns in the caller's channel order) as a response.
+fn response_of(a: &Bound<'_, PyAny>, bgr: bool) -> PyResult<Response> {
+    let arr = a.extract::<PyReadonlyArrayDyn<'_, f64>>().map_err(|_| {
+        PyTypeError::new_err(format!(
+            "response: expected a float64 levels × channels array, got {}",
+            describe(a)
+        ))
+    })?;
+    let (levels, channels) = match *arr.shape() {
+        [l, c] => (l, c),
+        [l] => (l, 1),
+        _ => {
+            return Err(PyValueError::new_err(
+                "response: expected a levels × channels array",
+            ))
+        }
+    };
+    if !levels.is_power_of_two() || levels < 2 {
+        return Err(PyValueError::new_err(format!(
+            "response: {levels} levels is not a power of two (2^bits rows, one per code)"
+        )));
+    }
+    let view = arr.as_array();
+    let tables = (0..channels)
+        .map(|c| {
+            let col = column(c, channels, bgr);
+            (0..levels).map(|z| view[[z, col].as_slice()]).collect()
+        })
+        .collect();
+    Response::new(levels.trailing_zeros() as u8, tables)
+        .map_err(|e| PyValueError::new_err(format!("response: {e}")))
+}
+
+/// The stack of `images` (uint8/uint16 arrays) at `times`.
+fn stack_of(
+    images: &Bound<'_, PyAny>,
+    times: Vec<f64>,
+    bits: Option<u8>,
+    bgr: bool,
+) -> PyResult<ExposureStack> {
+    let images: Vec<Bound<'_, PyAny>> = images.try_iter()?.collect::<PyResult<_>>()?;
+    if images.len() != times.len() {
+        return Err(PyValueError::new_err(format!(
+            "{} images with {} exposure times",
+            images.len(),
+            times.len()
+        )));
+    }
+    let frames = images
+        .iter()
+        .zip(times)
+        .enumerate()
+        .map(|(i, (a, time))| {
+            let name = format!("images[{i}]");
+            Ok(Frame {
+                image: codes_of(a, bits, bgr, &name)?,
+                time,
+                name,
+            })
+        })
+        .collect::<PyResult<Vec<_>>>()?;
+    ExposureStack::new(frames).map_err(|e| PyValueError::new_err(e.to_string()))
+}
+
+/// Takes the keyword `key` out of `kw`, parsed as `T` (strings through `FromStr`).
+fn take<T: for<'a, 'py> FromPyObject<'a, 'py>>(
+    kw: &Bound<'_, PyDict>,
+    key: &str,
+) -> PyResult<Option<T>> {
+    match kw.get_item(key)? {
+        None => Ok(None),
+        Some(v) if v.is_none() => {
+            kw.del_item(key)?;
+            Ok(None)
+        }
+        Some(v) => {
+            let t = v
+                .extract::<T>()
+                .map_err(|_| PyTypeError::new_err(format!("{key}: unexpected value {v}")))?;
+            kw.del_item(key)?;
+            Ok(Some(t))
+        }
+    }
+}
+
+/// [`take`] for a named choice (a library enum with `FromStr`).
+fn take_named<T: FromStr>(kw: &Bound<'_, PyDict>, key: &str) -> PyResult<Option<T>>
+where
+    T::Err: std::fmt::Display,
+{
+    take::<String>(kw, key)?
+        .map(|s| T::from_str(&s).map_err(|e| PyValueError::new_err(format!("{key}: {e}"))))
+        .transpose()
+}
+
+/// Refuses keywords nobody took.
+fn no_more(kw: &Bound<'_, PyDict>, function: &str) -> PyResult<()> {
+    match kw.keys().iter().next() {
+        None => Ok(()),
+        Some(k) => Err(PyTypeError::new_err(format!(
+            "{function}() got an unexpected keyword argument {k}"
+        ))),
+    }
+}
+
+/// Reads an image file: codes (uint8/uint16 H×W×C) from PNG/JPEG/integer TIFF, radiance (float32)
+/// from .hdr/.exr/.pfm/float TIFF.
+#[pyfunction]
+#[pyo3(signature = (path, channel_order = "rgb"))]
+fn read<'py>(py: Python<'py>, path: PathBuf, channel_order: &str) -> PyResult<Bound<'py, PyAny>> {
+    let bgr = bgr(channel_order)?;
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    let radiance_only = matches!(ext.as_str(), "hdr" | "pic" | "rgbe" | "exr" | "pfm");
+    if !radiance_only {
+        match py.detach(|| hdrkit::io::read_codes(&path)) {
+            Ok(c) => return codes_array(py, c, bgr),
+            Err(e) if !matches!(ext.as_str(), "tif" | "tiff") => return Err(fail(e)),
+            Err(_) => {}
+        }
+    }
+    let r = py
+        .detach(|| hdrkit::io::read_radiance(&path))
+        .map_err(fail)?;
+    Ok(radiance_array(py, r, bgr)?.into_any())
+}
+
+/// Writes an array: float32 as radiance (.hdr/.exr/.pfm/.tif), uint8/uint16 as codes (.png/.tif).
+#[pyfunction]
+#[pyo3(signature = (path, image, channel_order = "rgb", bits = None))]
+fn write(
+    py: Python<'_>,
+    path: PathBuf,
+    image: &Bound<'_, PyAny>,
+    channel_order: &str,
+    bits: Option<u8>,
+) -> PyResult<()> {
+    let bgr = bgr(channel_order)?;
+    if image.extract::<PyReadonlyArrayDyn<'_, f32>>().is_ok() {
+        let r = radiance_of(image, bgr, "image")?;
+        py.detach(|| hdrkit::io::write_radiance(&path, &r))
+            .map_err(fail)
+    } else {
+        let c = codes_of(image, bits, bgr, "image")?;
+        py.detach(|| hdrkit::io::write_codes(&path, &c))
+            .map_err(fail)
+    }
+}
+
+fn bgr(order: &str) -> PyResult<bool> {
+    match order {
+        "rgb" => Ok(false),
+        "bgr" => Ok(true),
+        o => Err(PyValueError::new_err(format!(
+            "channel_order: {o:?} is neither \"rgb\" nor \"bgr\""
+        ))),
+    }
+}
+
+/// Recovers the inverse response: (levels × channels float64 f⁻¹, method name, report JSON).
+#[pyfunction]
+#[pyo3(signature = (images, times, method, bits, channel_order, options))]
+fn calibrate<'py>(
+    py: Python<'py>,
+    images: &Bound<'py, PyAny>,
+    times: Vec<f64>,
+    method: &str,
+    bits: Option<u8>,
+    channel_order: &str,
+    options: &Bound<'py, PyDict>,
+) -> PyResult<(Bound<'py, PyArray2<f64>>, String, String)> {
+    let bgr = bgr(channel_order)?;
+    let stack = stack_of(images, times, bits, bgr)?;
+    let opts = calibrate_options(method, options)?;
+    let done = py
+        .detach(|| calibrate_with(&stack, &opts, &hdrkit::core::no_progress))
+        .map_err(fail)?;
+    let cal = done.calibration();
+    let report = serde_json::json!({
+        "method": done.method().name(),
+        "method_report": cal.report,
+        "repairs": cal.repairs.iter().map(|r| r.to_string()).collect::<Vec<_>>(),
+        "auto": done.auto().map(|a| serde_json::json!({
+            "chosen_settings": a.method.label(),
+            "candidates": a.scores,
+            "held_out_frames": a.folds,
+        })),
+    });
+    Ok((
+        response_array(py, &cal.response, bgr)?,
+        done.method().name().to_string(),
+        report.to_string(),
+    ))
+}
+
+fn calibrate_options(method: &str, kw: &Bound<'_, PyDict>) -> PyResult<CalibrateOptions> {
+    let o = CalibrateOptions {
+        method: method
+            .parse()
+            .map_err(|e| PyValueError::new_err(format!("method: {e}")))?,
+        samples: take(kw, "samples")?,
+        lambda: take(kw, "lambda_")?,
+        sampling: take_named(kw, "sampling")?,
+        patch_radius: take(kw, "patch_radius")?,
+        percentile_step: take(kw, "percentile_step")?,
+        quantiles: take(kw, "quantiles")?,
+        exclude_fill: take::<(u16, u16, u16)>(kw, "exclude_fill")?.map(|(r, g, b)| [r, g, b]),
+        seed: take(kw, "seed")?,
+        weight: take_named(kw, "weight")?,
+        max_order: take(kw, "max_order")?,
+        order: take(kw, "order")?,
+        refine_ratios: take(kw, "refine_ratios")?.unwrap_or(false),
+        max_iter: take(kw, "max_iter")?,
+        opencv_robertson: take(kw, "opencv_robertson")?.unwrap_or(false),
+    };
+    no_more(kw, "calibrate")?;
+    Ok(o)
+}
+
+/// Merges a stack: (radiance H×W×C float32, relative error or None, report JSON).
+#[pyfunction]
+#[pyo3(signature = (images, times, response, method, bits, channel_order, options))]
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+fn merge<'py>(
+    py: Python<'py>,
+    images: &Bound<'py, PyAny>,
+    times: Vec<f64>,
+    response: Option<&Bound<'py, PyAny>>,
+    method: &str,
+    bits: Option<u8>,
+    channel_order: &str,
+    options: &Bound<'py, PyDict>,
+) -> PyResult<(
+    Bound<'py, PyArray3<f32>>,
+    Option<Bound<'py, PyArray3<f32>>>,
+    String,
+)> {
+    let bgr = bgr(channel_order)?;
+    let stack = stack_of(images, times, bits, bgr)?;
+    let opts = MergeOptions {
+        method: method
+            .parse()
+            .map_err(|e| PyValueError::new_err(format!("method: {e}")))?,
+        weight: take_named(options, "weight")?,
+        shared_weight: take(options, "shared_weight")?.unwrap_or(false),
+    };
+    no_more(options, "merge")?;
+    let method = opts.resolve().map_err(fail)?;
+    // Without a response, the stack calibrates itself with the library's default method.
+    let response = match response {
+        Some(r) => response_of(r, bgr)?,
+        None => py
+            .detach(|| {
+                calibrate_with(
+                    &stack,
+                    &CalibrateOptions::default(),
+                    &hdrkit::core::no_progress,
+                )
+            })
+            .map_err(fail)?
+            .calibration()
+            .response
+            .clone(),
+    };
+    let response = response
+        .resample(stack.bits())
+        .and_then(|r| r.with_channels(stack.channels()))
+        .map_err(fail)?;
+    let merged = py
+        .detach(|| {
+            hdrkit::merge::merge(&stack, &response, &method, None, &hdrkit::core::no_progress)
+        })
+        .map_err(fail)?;
+    let report = serde_json::to_string(&merged.report).map_err(fail)?;
+    let uncertainty = merged.uncertainty(UncertaintyKind::Relative);
+    Ok((
+        radiance_array(py, merged.radiance, bgr)?,
+        uncertainty
+            .map(|u| radiance_array(py, u, bgr))
+            .transpose()?,
+        report,
+    ))
+}
+
+/// Tone maps radiance to codes: (uint8/uint16 H×W×C picture, report JSON).
+#[pyfunction]
+#[pyo3(signature = (radiance, operator, depth, channel_order, options))]
+fn tonemap<'py>(
+    py: Python<'py>,
+    radiance: &Bound<'py, PyAny>,
+    operator: &str,
+    depth: u8,
+    channel_order: &str,
+    options: &Bound<'py, PyDict>,
+) -> PyResult<(Bound<'py, PyAny>, String)> {
+    let bgr = bgr(channel_order)?;
+    let img = radiance_of(radiance, bgr, "radiance")?;
+    let kind = OperatorKind::from_str(operator)
+        .map_err(|e| PyValueError::new_err(format!("operator: {e}")))?;
+    let o = ToneOptions {
+        key: take(options, "key")?,
+        auto_key: take(options, "auto_key")?.unwrap_or(false),
+        white: take(options, "white")?,
+        auto_white: take(options, "auto_white")?.unwrap_or(false),
+        phi: take(options, "phi")?,
+        epsilon: take(options, "epsilon")?,
+        intensity: take(options, "intensity")?,
+        light_adapt: take(options, "light_adapt")?,
+        color_adapt: take(options, "color_adapt")?,
+        contrast: take(options, "contrast")?,
+        equalize: take(options, "equalize")?.unwrap_or(false),
+        bias: take(options, "bias")?,
+        saturation: take(options, "saturation")?,
+        clip_low: take(options, "clip_low")?,
+        clip_high: take(options, "clip_high")?,
+        clip_limit: take(options, "clip_limit")?,
+        tiles: take(options, "tiles")?,
+        ev: take(options, "ev")?,
+        auto_exposure: take(options, "auto_exposure")?.unwrap_or(false),
+        opencv: take(options, "opencv")?.unwrap_or(false),
+        gamma: take(options, "gamma")?,
+    };
+    no_more(options, "tonemap")?;
+    let (op, display) = o.resolve(kind).map_err(fail)?;
+    let mapped = py
+        .detach(|| hdrkit::tonemap::tonemap(&img, &op, display))
+        .map_err(fail)?;
+    let picture = mapped.encode(depth).map_err(fail)?;
+    let report = serde_json::to_string(&mapped.report).map_err(fail)?;
+    Ok((codes_array(py, picture, bgr)?, report))
+}
+
+/// The native module (`hdrkit._hdrkit`).
+#[pymodule]
+fn _hdrkit(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("HdrkitError", m.py().get_type::<HdrkitError>())?;
+    m.add_function(wrap_pyfunction!(read, m)?)?;
+    m.add_function(wrap_pyfunction!(write, m)?)?;
+    m.add_function(wrap_pyfunction!(calibrate, m)?)?;
+    m.add_function(wrap_pyfunction!(merge, m)?)?;
+    m.add_function(wrap_pyfunction!(tonemap, m)?)?;
+    Ok(())
+}
