@@ -499,6 +499,77 @@ fn tonemap<'py>(
     Ok((codes_array(py, picture, bgr)?, report))
 }
 
+/// Exposure fusion (Mertens et al.): display-referred float32 H×W×C, not clipped.
+#[pyfunction]
+#[pyo3(signature = (images, opencv, bits, channel_order, options))]
+fn fuse_mertens<'py>(
+    py: Python<'py>,
+    images: &Bound<'py, PyAny>,
+    opencv: bool,
+    bits: Option<u8>,
+    channel_order: &str,
+    options: &Bound<'py, PyDict>,
+) -> PyResult<Bound<'py, PyArray3<f32>>> {
+    let bgr = bgr(channel_order)?;
+    let images: Vec<Bound<'_, PyAny>> = images.try_iter()?.collect::<PyResult<_>>()?;
+    let frames = images
+        .iter()
+        .enumerate()
+        .map(|(i, a)| codes_of(a, bits, bgr, &format!("images[{i}]")))
+        .collect::<PyResult<Vec<_>>>()?;
+    let base = if opencv {
+        hdrkit::merge::MertensParams::opencv()
+    } else {
+        hdrkit::merge::MertensParams::default()
+    };
+    let p = hdrkit::merge::MertensParams {
+        contrast: take(options, "contrast")?.unwrap_or(base.contrast),
+        saturation: take(options, "saturation")?.unwrap_or(base.saturation),
+        exposure: take(options, "exposure")?.unwrap_or(base.exposure),
+        sigma: take(options, "sigma")?.unwrap_or(base.sigma),
+        levels: take(options, "levels")?.or(base.levels),
+        ..base
+    };
+    no_more(options, "fuse_mertens")?;
+    let fused = py
+        .detach(|| hdrkit::merge::fuse_mertens_images(&frames, &p, &hdrkit::core::no_progress))
+        .map_err(fail)?;
+    radiance_array(py, fused, bgr)
+}
+
+/// Contrast-limited adaptive histogram equalisation of a one-channel uint8/uint16 image, as
+/// OpenCV's createCLAHE (same histograms, clipping and interpolation).
+#[pyfunction]
+#[pyo3(signature = (image, clip_limit, tiles))]
+fn clahe<'py>(
+    py: Python<'py>,
+    image: &Bound<'py, PyAny>,
+    clip_limit: Option<f64>,
+    tiles: Option<(usize, usize)>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let img = codes_of(image, None, false, "image")?;
+    if img.channels() != 1 {
+        return Err(PyValueError::new_err(format!(
+            "image: CLAHE equalises one channel, this image has {}",
+            img.channels()
+        )));
+    }
+    let d = hdrkit::tonemap::ClaheParams::default();
+    let p = hdrkit::tonemap::ClaheParams {
+        clip_limit: clip_limit.unwrap_or(d.clip_limit),
+        tiles: tiles.unwrap_or(d.tiles),
+    };
+    let (w, h) = (img.width(), img.height());
+    let out = py
+        .detach(|| match img.data() {
+            CodeData::U8(v) => hdrkit::tonemap::clahe_u8(v, w, h, &p).map(CodeData::U8),
+            CodeData::U16(v) => hdrkit::tonemap::clahe_u16(v, w, h, &p).map(CodeData::U16),
+        })
+        .map_err(fail)?;
+    let out = CodeImage::new(w, h, 1, img.bits(), out).map_err(fail)?;
+    codes_array(py, out, false)
+}
+
 /// The native module (`hdrkit._hdrkit`).
 #[pymodule]
 fn _hdrkit(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -508,5 +579,7 @@ fn _hdrkit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(calibrate, m)?)?;
     m.add_function(wrap_pyfunction!(merge, m)?)?;
     m.add_function(wrap_pyfunction!(tonemap, m)?)?;
+    m.add_function(wrap_pyfunction!(fuse_mertens, m)?)?;
+    m.add_function(wrap_pyfunction!(clahe, m)?)?;
     Ok(())
 }

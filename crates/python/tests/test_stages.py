@@ -106,6 +106,31 @@ def test_merge_debevec_matches_opencv_on_the_same_arrays(shared_data):
     assert rel[seen].max() < 1e-4
 
 
+def test_fuse_mertens_matches_opencv_on_the_same_arrays(shared_data):
+    # OpenCV's pyramid, borders and weights: what is left is float rounding (the Rust parity test
+    # measured max 1.6e-5 on this stack).
+    cv2, images, _ = opencv_stack(shared_data)
+    for c, s, e in [(1, 1, 0), (1, 1, 1)]:
+        theirs = cv2.createMergeMertens(c, s, e).process(images)
+        ours = hdrkit.fuse_mertens(images, opencv=True, exposure=e, channel_order="bgr")
+        d = np.abs(ours - theirs)
+        print(f"cv2.MergeMertens({c}, {s}, {e}): max |difference| {d.max():.2e}")
+        assert ours.dtype == np.float32 and d.max() < 1e-4
+
+
+def test_clahe_equals_opencv_on_8_and_16_bits(shared_data):
+    cv2, images, _ = opencv_stack(shared_data)
+    grey = cv2.cvtColor(images[8], cv2.COLOR_BGR2GRAY)
+    for image in [grey, (grey.astype(np.uint16) * 257)]:
+        for clip, tiles in [(40.0, (8, 8)), (2.0, (4, 6))]:
+            theirs = cv2.createCLAHE(clip, tiles).apply(image)
+            ours = hdrkit.clahe(image, clip, tiles)
+            assert ours.dtype == image.dtype
+            assert np.array_equal(ours[..., 0], theirs), (image.dtype, clip, tiles)
+    with pytest.raises(ValueError, match="one channel"):
+        hdrkit.clahe(images[0])
+
+
 def test_bad_arrays_and_options_are_clear_exceptions(simulated, tmp_path):
     _, images, times = simulated
     with pytest.raises(TypeError, match=r"images\[0\]: expected a uint8 or uint16 numpy array, got an array of float64"):

@@ -34,6 +34,8 @@ __all__ = [
     "calibrate",
     "merge",
     "tonemap",
+    "fuse_mertens",
+    "clahe",
 ]
 
 
@@ -161,3 +163,30 @@ def tonemap(
     picture, report = _hdrkit.tonemap(radiance, operator, depth, channel_order, dict(options))
     r = json.loads(report)
     return Tonemapped(picture=picture, operator=operator, report=r if isinstance(r, dict) else {})
+
+
+def fuse_mertens(
+    images: Sequence[np.ndarray],
+    *,
+    opencv: bool = False,
+    bits: Optional[int] = None,
+    channel_order: str = "rgb",
+    **options: Any,
+) -> np.ndarray:
+    """Mertens exposure fusion (no exposure times, no radiance): float32 H×W×C display values,
+    nominally 0..1 but not clipped (the pyramid blend over- and undershoots, as OpenCV's).
+
+    Options: contrast, saturation, exposure (the exponents ω, default 1 each, the paper's),
+    sigma (the well-exposedness width, 0.2), levels (pyramid depth; default as OpenCV).
+    ``opencv=True`` starts from OpenCV's settings (exposure 0 and its grey weights), so
+    ``fuse_mertens(bgr_images, opencv=True, channel_order="bgr")`` is
+    ``cv2.createMergeMertens().process(bgr_images)``.
+    """
+    return _hdrkit.fuse_mertens(list(images), opencv, bits, channel_order, dict(options))
+
+
+def clahe(image: np.ndarray, clip_limit: Optional[float] = None, tiles: Optional[tuple] = None) -> np.ndarray:
+    """Contrast-limited adaptive histogram equalisation of a one-channel uint8/uint16 image (H×W
+    or H×W×1), as ``cv2.createCLAHE(clip_limit, tiles)``: clip limit 40 and 8×8 tiles by
+    default; the result has the input's shape as H×W×1."""
+    return _hdrkit.clahe(image, clip_limit, tiles)

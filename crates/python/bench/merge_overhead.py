@@ -1,0 +1,60 @@
+"""What the Python layer adds to a merge: hdrkit.merge on a 16-frame stack against the same merge
+timed inside the Rust CLI (`hdrkit --json merge --repeat N`, the stage alone), same machine, same
+run, same response. Run after `pip install ./crates/python`:
+
+    python crates/python/bench/merge_overhead.py [--runs 15] [--hdrkit target/release/hdrkit]
+
+Prints both medians and the overhead in percent (issue 15's target: at most 5 %).
+"""
+
+import argparse
+import json
+import statistics
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+import hdrkit
+
+REPO = Path(__file__).resolve().parents[3]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=15)
+    ap.add_argument("--hdrkit", default=str(REPO / "target/release/hdrkit"))
+    ap.add_argument("--method", default="debevec")
+    args = ap.parse_args()
+    d = REPO.parent / "shared/data/opencv_hdr_testdata/exposures"
+    rows = [l.split() for l in (d / "list.txt").read_text().splitlines() if l.strip()]
+    files = [d / name for name, _ in rows]
+    times = [1.0 / float(inv) for _, inv in rows]
+    images = [hdrkit.read(f) for f in files]
+    response = hdrkit.calibrate(images, times).response
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        csv = tmp / "response.csv"
+        np.savetxt(csv, np.column_stack([np.arange(len(response)), response]), delimiter=",",
+                   header="code,r,g,b", comments="", fmt=["%d", "%.17g", "%.17g", "%.17g"])
+        listing = tmp / "stack.txt"
+        listing.write_text("".join(f"{f} {t!r}\n" for f, t in zip(files, times)))
+        out = subprocess.run(
+            [args.hdrkit, "--json", "--threads", "2", "merge", "--method", args.method, "--response",
+             str(csv), "--exposures", str(listing), "--repeat", str(args.runs), "-o", str(tmp / "m.pfm")],
+            capture_output=True, text=True, check=True)
+        rust_ms = json.loads(out.stdout)["timing_ms"]["merge"]
+    py = []
+    for _ in range(args.runs):
+        t0 = time.perf_counter()
+        hdrkit.merge(images, times, response=response, method=args.method)
+        py.append((time.perf_counter() - t0) * 1e3)
+    py_ms = statistics.median(py)
+    print(f"{len(images)} frames {images[0].shape}, {args.method}: Rust stage {rust_ms:.1f} ms, "
+          f"Python call {py_ms:.1f} ms, overhead {100 * (py_ms / rust_ms - 1):+.1f} %")
+
+
+if __name__ == "__main__":
+    main()
