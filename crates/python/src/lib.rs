@@ -570,6 +570,84 @@ fn clahe<'py>(
     codes_array(py, out, false)
 }
 
+/// An image of any dtype hdrkit takes as values (codes as their numbers, float32 as stored) and
+/// the peak its dtype implies (255, 65535, or 1 for float32).
+fn values_of(a: &Bound<'_, PyAny>, what: &str) -> PyResult<(Radiance, f64)> {
+    if a.extract::<PyReadonlyArrayDyn<'_, f32>>().is_ok() {
+        return Ok((radiance_of(a, false, what)?, 1.0));
+    }
+    let c = codes_of(a, None, false, what)?;
+    let peak = f64::from((1u32 << c.bits()) - 1);
+    Ok((c.values(), peak))
+}
+
+/// The reference and test images of a metric, with the peak (given, or the reference's dtype's).
+fn metric_pair(
+    reference: &Bound<'_, PyAny>,
+    test: &Bound<'_, PyAny>,
+    peak: Option<f64>,
+) -> PyResult<(Radiance, Radiance, f64)> {
+    let (r, implied) = values_of(reference, "reference")?;
+    let (t, _) = values_of(test, "test")?;
+    Ok((r, t, peak.unwrap_or(implied)))
+}
+
+/// PSNR in dB with `peak` (default: the reference dtype's maximum, 1 for float32).
+#[pyfunction]
+#[pyo3(signature = (reference, test, peak = None))]
+fn psnr(
+    py: Python<'_>,
+    reference: &Bound<'_, PyAny>,
+    test: &Bound<'_, PyAny>,
+    peak: Option<f64>,
+) -> PyResult<f64> {
+    let (r, t, peak) = metric_pair(reference, test, peak)?;
+    py.detach(|| hdrkit::metrics::psnr(&r, &t, peak))
+        .map_err(fail)
+}
+
+/// Mean SSIM (Wang et al.; Gaussian window σ 1.5) with `data_range` = `peak`.
+#[pyfunction]
+#[pyo3(signature = (reference, test, peak = None))]
+fn ssim(
+    py: Python<'_>,
+    reference: &Bound<'_, PyAny>,
+    test: &Bound<'_, PyAny>,
+    peak: Option<f64>,
+) -> PyResult<f64> {
+    let (r, t, peak) = metric_pair(reference, test, peak)?;
+    let p = hdrkit::metrics::SsimParams {
+        data_range: peak,
+        ..Default::default()
+    };
+    py.detach(|| hdrkit::metrics::ssim(&r, &t, &p))
+        .map(|s| s.mean)
+        .map_err(fail)
+}
+
+/// MS-SSIM (Wang et al. 2003, five scales) with `data_range` = `peak`.
+#[pyfunction]
+#[pyo3(signature = (reference, test, peak = None))]
+fn ms_ssim(
+    py: Python<'_>,
+    reference: &Bound<'_, PyAny>,
+    test: &Bound<'_, PyAny>,
+    peak: Option<f64>,
+) -> PyResult<f64> {
+    let (r, t, peak) = metric_pair(reference, test, peak)?;
+    let d = hdrkit::metrics::MsSsimParams::default();
+    let p = hdrkit::metrics::MsSsimParams {
+        ssim: hdrkit::metrics::SsimParams {
+            data_range: peak,
+            ..d.ssim
+        },
+        ..d
+    };
+    py.detach(|| hdrkit::metrics::ms_ssim(&r, &t, &p))
+        .map(|s| s.value)
+        .map_err(fail)
+}
+
 /// The native module (`hdrkit._hdrkit`).
 #[pymodule]
 fn _hdrkit(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -581,5 +659,8 @@ fn _hdrkit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(tonemap, m)?)?;
     m.add_function(wrap_pyfunction!(fuse_mertens, m)?)?;
     m.add_function(wrap_pyfunction!(clahe, m)?)?;
+    m.add_function(wrap_pyfunction!(psnr, m)?)?;
+    m.add_function(wrap_pyfunction!(ssim, m)?)?;
+    m.add_function(wrap_pyfunction!(ms_ssim, m)?)?;
     Ok(())
 }

@@ -131,6 +131,26 @@ def test_clahe_equals_opencv_on_8_and_16_bits(shared_data):
         hdrkit.clahe(images[0])
 
 
+def test_psnr_and_ssim_match_scikit_image(shared_data):
+    skm = pytest.importorskip("skimage.metrics", reason="SKIPPED: scikit-image is not installed")
+    _, images, _ = opencv_stack(shared_data)
+    ref = images[8]
+    rng = np.random.default_rng(0)
+    noisy = np.clip(ref + rng.normal(0, 6, ref.shape), 0, 255).astype(np.uint8)
+    for test in [noisy, (ref // 16 * 16).astype(np.uint8)]:
+        a, b = ref.astype(np.float64), test.astype(np.float64)
+        p = skm.peak_signal_noise_ratio(a, b, data_range=255)
+        s = skm.structural_similarity(a, b, gaussian_weights=True, sigma=1.5,
+                                      use_sample_covariance=False, data_range=255, channel_axis=2)
+        print(f"PSNR {hdrkit.psnr(ref, test):.6f} vs {p:.6f}, SSIM {hdrkit.ssim(ref, test):.6f} vs {s:.6f}")
+        assert abs(hdrkit.psnr(ref, test) - p) < 1e-3
+        assert abs(hdrkit.ssim(ref, test) - s) < 1e-3
+    assert hdrkit.ms_ssim(ref, ref) == pytest.approx(1.0)
+    assert 0.0 < hdrkit.ms_ssim(ref, noisy) < 1.0
+    with pytest.raises(hdrkit.HdrkitError):
+        hdrkit.psnr(ref, ref[:100])
+
+
 def test_bad_arrays_and_options_are_clear_exceptions(simulated, tmp_path):
     _, images, times = simulated
     with pytest.raises(TypeError, match=r"images\[0\]: expected a uint8 or uint16 numpy array, got an array of float64"):

@@ -36,6 +36,9 @@ __all__ = [
     "tonemap",
     "fuse_mertens",
     "clahe",
+    "psnr",
+    "ssim",
+    "ms_ssim",
 ]
 
 
@@ -190,3 +193,23 @@ def clahe(image: np.ndarray, clip_limit: Optional[float] = None, tiles: Optional
     or H×W×1), as ``cv2.createCLAHE(clip_limit, tiles)``: clip limit 40 and 8×8 tiles by
     default; the result has the input's shape as H×W×1."""
     return _hdrkit.clahe(image, clip_limit, tiles)
+
+
+def psnr(reference: np.ndarray, test: np.ndarray, peak: Optional[float] = None) -> float:
+    """PSNR in dB of two images of the same shape (uint8, uint16 or float32). ``peak`` defaults
+    to the reference dtype's largest value (255, 65535; 1 for float32), as
+    ``skimage.metrics.peak_signal_noise_ratio(data_range=peak)``."""
+    return _hdrkit.psnr(reference, test, peak)
+
+
+def ssim(reference: np.ndarray, test: np.ndarray, peak: Optional[float] = None) -> float:
+    """Mean SSIM (Gaussian window, σ 1.5, K 0.01/0.03, population covariances), as
+    ``skimage.metrics.structural_similarity(gaussian_weights=True, sigma=1.5,
+    use_sample_covariance=False, data_range=peak, channel_axis=2)``; ``peak`` as for :func:`psnr`."""
+    return _hdrkit.ssim(reference, test, peak)
+
+
+def ms_ssim(reference: np.ndarray, test: np.ndarray, peak: Optional[float] = None) -> float:
+    """MS-SSIM over five scales with Wang et al.'s weights (as ``pytorch_msssim.ms_ssim``);
+    ``peak`` as for :func:`psnr`."""
+    return _hdrkit.ms_ssim(reference, test, peak)
