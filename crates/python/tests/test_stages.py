@@ -151,6 +151,34 @@ def test_psnr_and_ssim_match_scikit_image(shared_data):
         hdrkit.psnr(ref, ref[:100])
 
 
+def test_polar_stokes_matches_polanalyser(shared_data):
+    # polanalyser's Stokes on the planes sampled at its documented cell sites ((0,0) 90°, (0,1)
+    # 45°, (1,0) 135°, (1,1) 0°), against ours on the super-pixel split, inside the one-cell
+    # frame OpenCV's border handling touches.
+    pa = pytest.importorskip("polanalyser", reason="SKIPPED: polanalyser is not installed")
+    path = shared_data / "polanalyser" / "polarizer_IMX250MZR.png"
+    if not path.is_file():
+        pytest.skip(f"SKIPPED: {path} is absent")
+    raw = hdrkit.read(path)[..., 0]
+    planes = pa.demosaicing(raw, pa.COLOR_PolarMono)
+    sites = [(1, 1), (0, 1), (0, 0), (1, 0)]
+    sp = [p[r::2, c::2] for p, (r, c) in zip(planes, sites)]
+    st = pa.calcStokes(sp, np.deg2rad([0, 45, 90, 135]))
+    ours = hdrkit.polar_stokes(raw)
+    inner = (slice(1, -1), slice(1, -1))
+    for k, name in enumerate(["s0", "s1", "s2"]):
+        d = np.abs(getattr(ours, name)[inner] - st[..., k][inner]).max()
+        assert d <= 1e-4, (name, d)
+    with np.errstate(all="ignore"):
+        dolp = pa.cvtStokesToDoLP(st)
+    usable = (ours.flags[inner] == 0) & np.isfinite(dolp[inner])
+    assert usable.mean() > 0.5
+    assert np.abs(ours.dop[inner][usable] - dolp[inner][usable]).max() <= 1e-5
+    assert ours.report["valid"] == int((ours.flags & 3 == 0).sum())
+    with pytest.raises(hdrkit.HdrkitError, match="even"):
+        hdrkit.polar_stokes(raw[:, :-1].copy())
+
+
 def test_bad_arrays_and_options_are_clear_exceptions(simulated, tmp_path):
     _, images, times = simulated
     with pytest.raises(TypeError, match=r"images\[0\]: expected a uint8 or uint16 numpy array, got an array of float64"):

@@ -39,6 +39,8 @@ __all__ = [
     "psnr",
     "ssim",
     "ms_ssim",
+    "Stokes",
+    "polar_stokes",
 ]
 
 
@@ -213,3 +215,26 @@ def ms_ssim(reference: np.ndarray, test: np.ndarray, peak: Optional[float] = Non
     """MS-SSIM over five scales with Wang et al.'s weights (as ``pytorch_msssim.ms_ssim``);
     ``peak`` as for :func:`psnr`."""
     return _hdrkit.ms_ssim(reference, test, peak)
+
+
+@dataclass(frozen=True)
+class Stokes:
+    """Stokes maps of a polarization mosaic at super-pixel resolution (H/2 × W/2 float32): S0,
+    S1, S2 in code units, the degree (0..1) and angle of polarization (radians, [0, π)), and
+    per-pixel ``flags`` (1 dark: DoP undefined; 2 clipped; 4 DoP clamped from above 1)."""
+
+    s0: np.ndarray
+    s1: np.ndarray
+    s2: np.ndarray
+    dop: np.ndarray
+    aop: np.ndarray
+    flags: np.ndarray
+    report: dict = field(default_factory=dict)
+
+
+def polar_stokes(mosaic: np.ndarray, layout: Optional[str] = None, *, bits: Optional[int] = None) -> Stokes:
+    """Stokes maps, DoP and AoP of a one-channel micro-polarizer mosaic (uint8/uint16 H×W, even
+    sizes), one value per 2×2 cell. ``layout``: the cell's angles as the CLI's ``--layout``
+    (default: the IMX250MZR's, (0,0) = 90°, polanalyser's convention)."""
+    maps, report = _hdrkit.polar_stokes(mosaic, layout, bits)
+    return Stokes(report=json.loads(report), **maps)
