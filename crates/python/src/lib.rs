@@ -57,29 +57,38 @@ fn swap_rb<T>(data: &mut [T], channels: usize) {
     }
 }
 
+/// An image array's values, copied in the library's RGB order, with its (height, width,
+/// channels).
+fn owned<T: numpy::Element + Copy>(
+    arr: &PyReadonlyArrayDyn<'_, T>,
+    bgr: bool,
+    what: &str,
+) -> PyResult<(Vec<T>, (usize, usize, usize))> {
+    let shape = image_shape(arr.shape(), arr.is_c_contiguous(), what)?;
+    let mut data = arr.as_slice()?.to_vec();
+    if bgr {
+        swap_rb(&mut data, shape.2);
+    }
+    Ok((data, shape))
+}
+
 /// A numpy image of codes (uint8, or uint16 of `bits` bits) as a [`CodeImage`].
 fn codes_of(a: &Bound<'_, PyAny>, bits: Option<u8>, bgr: bool, what: &str) -> PyResult<CodeImage> {
-    let image = if let Ok(arr) = a.extract::<PyReadonlyArrayDyn<'_, u8>>() {
-        let (h, w, c) = image_shape(arr.shape(), arr.is_c_contiguous(), what)?;
-        let mut data = arr.as_slice()?.to_vec();
-        if bgr {
-            swap_rb(&mut data, c);
-        }
-        CodeImage::new(w, h, c, bits.unwrap_or(8), CodeData::U8(data))
+    let (data, (h, w, c), default_bits) = if let Ok(arr) = a.extract::<PyReadonlyArrayDyn<'_, u8>>()
+    {
+        let (v, shape) = owned(&arr, bgr, what)?;
+        (CodeData::U8(v), shape, 8)
     } else if let Ok(arr) = a.extract::<PyReadonlyArrayDyn<'_, u16>>() {
-        let (h, w, c) = image_shape(arr.shape(), arr.is_c_contiguous(), what)?;
-        let mut data = arr.as_slice()?.to_vec();
-        if bgr {
-            swap_rb(&mut data, c);
-        }
-        CodeImage::new(w, h, c, bits.unwrap_or(16), CodeData::U16(data))
+        let (v, shape) = owned(&arr, bgr, what)?;
+        (CodeData::U16(v), shape, 16)
     } else {
         return Err(PyTypeError::new_err(format!(
             "{what}: expected a uint8 or uint16 numpy array, got {}",
             describe(a)
         )));
     };
-    image.map_err(|e| PyValueError::new_err(format!("{what}: {e}")))
+    CodeImage::new(w, h, c, bits.unwrap_or(default_bits), data)
+        .map_err(|e| PyValueError::new_err(format!("{what}: {e}")))
 }
 
 /// A numpy float32 image as [`Radiance`].
@@ -90,11 +99,7 @@ fn radiance_of(a: &Bound<'_, PyAny>, bgr: bool, what: &str) -> PyResult<Radiance
             describe(a)
         ))
     })?;
-    let (h, w, c) = image_shape(arr.shape(), arr.is_c_contiguous(), what)?;
-    let mut data = arr.as_slice()?.to_vec();
-    if bgr {
-        swap_rb(&mut data, c);
-    }
+    let (data, (h, w, c)) = owned(&arr, bgr, what)?;
     Radiance::from_vec(w, h, c, data).map_err(|e| PyValueError::new_err(format!("{what}: {e}")))
 }
 
@@ -106,38 +111,33 @@ fn describe(a: &Bound<'_, PyAny>) -> String {
     }
 }
 
-/// Radiance as an H×W×C float32 array, without a copy.
-fn radiance_array(
+/// Values in the library's RGB order as an H×W×C array in the caller's order, without a copy.
+fn array3<T: numpy::Element>(
     py: Python<'_>,
-    mut r: Radiance,
+    (h, w, c): (usize, usize, usize),
+    mut v: Vec<T>,
     bgr: bool,
-) -> PyResult<Bound<'_, PyArray3<f32>>> {
-    let (h, w, c) = (r.height(), r.width(), r.channels());
+) -> PyResult<Bound<'_, PyArray3<T>>> {
     if bgr {
-        swap_rb(r.data_mut(), c);
+        swap_rb(&mut v, c);
     }
-    let a = Array3::from_shape_vec((h, w, c), r.into_vec()).map_err(fail)?;
-    Ok(a.into_pyarray(py))
+    Ok(Array3::from_shape_vec((h, w, c), v)
+        .map_err(fail)?
+        .into_pyarray(py))
+}
+
+/// Radiance as an H×W×C float32 array, without a copy.
+fn radiance_array(py: Python<'_>, r: Radiance, bgr: bool) -> PyResult<Bound<'_, PyArray3<f32>>> {
+    let shape = (r.height(), r.width(), r.channels());
+    array3(py, shape, r.into_vec(), bgr)
 }
 
 /// Codes as an H×W×C uint8 or uint16 array, without a copy.
 fn codes_array(py: Python<'_>, img: CodeImage, bgr: bool) -> PyResult<Bound<'_, PyAny>> {
-    let (h, w, c) = (img.height(), img.width(), img.channels());
+    let shape = (img.height(), img.width(), img.channels());
     Ok(match img.into_data() {
-        CodeData::U8(mut v) => {
-            if bgr {
-                swap_rb(&mut v, c);
-            }
-            let a = Array3::from_shape_vec((h, w, c), v).map_err(fail)?;
-            a.into_pyarray(py).into_any()
-        }
-        CodeData::U16(mut v) => {
-            if bgr {
-                swap_rb(&mut v, c);
-            }
-            let a = Array3::from_shape_vec((h, w, c), v).map_err(fail)?;
-            a.into_pyarray(py).into_any()
-        }
+        CodeData::U8(v) => array3(py, shape, v, bgr)?.into_any(),
+        CodeData::U16(v) => array3(py, shape, v, bgr)?.into_any(),
     })
 }
 
@@ -592,60 +592,38 @@ fn metric_pair(
     Ok((r, t, peak.unwrap_or(implied)))
 }
 
-/// PSNR in dB with `peak` (default: the reference dtype's maximum, 1 for float32).
+/// A picture metric of two images: `psnr` (dB), `ssim` (mean SSIM, Gaussian window σ 1.5) or
+/// `ms_ssim` (five scales), with `peak` (the data range; default: the reference dtype's maximum,
+/// 1 for float32).
 #[pyfunction]
-#[pyo3(signature = (reference, test, peak = None))]
-fn psnr(
+#[pyo3(signature = (name, reference, test, peak = None))]
+fn metric(
     py: Python<'_>,
+    name: &str,
     reference: &Bound<'_, PyAny>,
     test: &Bound<'_, PyAny>,
     peak: Option<f64>,
 ) -> PyResult<f64> {
+    use hdrkit::metrics::{MsSsimParams, SsimParams};
     let (r, t, peak) = metric_pair(reference, test, peak)?;
-    py.detach(|| hdrkit::metrics::psnr(&r, &t, peak))
-        .map_err(fail)
-}
-
-/// Mean SSIM (Wang et al.; Gaussian window σ 1.5) with `data_range` = `peak`.
-#[pyfunction]
-#[pyo3(signature = (reference, test, peak = None))]
-fn ssim(
-    py: Python<'_>,
-    reference: &Bound<'_, PyAny>,
-    test: &Bound<'_, PyAny>,
-    peak: Option<f64>,
-) -> PyResult<f64> {
-    let (r, t, peak) = metric_pair(reference, test, peak)?;
-    let p = hdrkit::metrics::SsimParams {
+    let ssim = SsimParams {
         data_range: peak,
         ..Default::default()
     };
-    py.detach(|| hdrkit::metrics::ssim(&r, &t, &p))
-        .map(|s| s.mean)
-        .map_err(fail)
-}
-
-/// MS-SSIM (Wang et al. 2003, five scales) with `data_range` = `peak`.
-#[pyfunction]
-#[pyo3(signature = (reference, test, peak = None))]
-fn ms_ssim(
-    py: Python<'_>,
-    reference: &Bound<'_, PyAny>,
-    test: &Bound<'_, PyAny>,
-    peak: Option<f64>,
-) -> PyResult<f64> {
-    let (r, t, peak) = metric_pair(reference, test, peak)?;
-    let d = hdrkit::metrics::MsSsimParams::default();
-    let p = hdrkit::metrics::MsSsimParams {
-        ssim: hdrkit::metrics::SsimParams {
-            data_range: peak,
-            ..d.ssim
-        },
-        ..d
-    };
-    py.detach(|| hdrkit::metrics::ms_ssim(&r, &t, &p))
-        .map(|s| s.value)
-        .map_err(fail)
+    py.detach(|| match name {
+        "psnr" => hdrkit::metrics::psnr(&r, &t, peak).map(Some),
+        "ssim" => hdrkit::metrics::ssim(&r, &t, &ssim).map(|s| Some(s.mean)),
+        "ms_ssim" => {
+            let p = MsSsimParams {
+                ssim,
+                ..Default::default()
+            };
+            hdrkit::metrics::ms_ssim(&r, &t, &p).map(|s| Some(s.value))
+        }
+        _ => Ok(None),
+    })
+    .map_err(fail)?
+    .ok_or_else(|| PyValueError::new_err(format!("no picture metric {name:?}")))
 }
 
 /// One plane as an H×W float32 array, without a copy.
@@ -698,6 +676,13 @@ fn polar_stokes<'py>(
     Ok((out, report))
 }
 
+/// An exposure list (`FILE SECONDS` per line, fractions allowed, `#` comments; files relative
+/// to the list) as (path, seconds) pairs.
+#[pyfunction]
+fn read_exposure_list(path: PathBuf) -> PyResult<Vec<(PathBuf, f64)>> {
+    hdrkit::io::read_exposure_list(&path).map_err(fail)
+}
+
 /// The native module (`hdrkit._hdrkit`).
 #[pymodule]
 fn _hdrkit(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -709,9 +694,8 @@ fn _hdrkit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(tonemap, m)?)?;
     m.add_function(wrap_pyfunction!(fuse_mertens, m)?)?;
     m.add_function(wrap_pyfunction!(clahe, m)?)?;
-    m.add_function(wrap_pyfunction!(psnr, m)?)?;
-    m.add_function(wrap_pyfunction!(ssim, m)?)?;
-    m.add_function(wrap_pyfunction!(ms_ssim, m)?)?;
+    m.add_function(wrap_pyfunction!(metric, m)?)?;
     m.add_function(wrap_pyfunction!(polar_stokes, m)?)?;
+    m.add_function(wrap_pyfunction!(read_exposure_list, m)?)?;
     Ok(())
 }

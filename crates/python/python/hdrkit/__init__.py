@@ -41,6 +41,7 @@ __all__ = [
     "ms_ssim",
     "Stokes",
     "polar_stokes",
+    "read_exposure_list",
 ]
 
 
@@ -201,20 +202,20 @@ def psnr(reference: np.ndarray, test: np.ndarray, peak: Optional[float] = None) 
     """PSNR in dB of two images of the same shape (uint8, uint16 or float32). ``peak`` defaults
     to the reference dtype's largest value (255, 65535; 1 for float32), as
     ``skimage.metrics.peak_signal_noise_ratio(data_range=peak)``."""
-    return _hdrkit.psnr(reference, test, peak)
+    return _hdrkit.metric("psnr", reference, test, peak)
 
 
 def ssim(reference: np.ndarray, test: np.ndarray, peak: Optional[float] = None) -> float:
     """Mean SSIM (Gaussian window, σ 1.5, K 0.01/0.03, population covariances), as
     ``skimage.metrics.structural_similarity(gaussian_weights=True, sigma=1.5,
     use_sample_covariance=False, data_range=peak, channel_axis=2)``; ``peak`` as for :func:`psnr`."""
-    return _hdrkit.ssim(reference, test, peak)
+    return _hdrkit.metric("ssim", reference, test, peak)
 
 
 def ms_ssim(reference: np.ndarray, test: np.ndarray, peak: Optional[float] = None) -> float:
     """MS-SSIM over five scales with Wang et al.'s weights (as ``pytorch_msssim.ms_ssim``);
     ``peak`` as for :func:`psnr`."""
-    return _hdrkit.ms_ssim(reference, test, peak)
+    return _hdrkit.metric("ms_ssim", reference, test, peak)
 
 
 @dataclass(frozen=True)
@@ -238,3 +239,9 @@ def polar_stokes(mosaic: np.ndarray, layout: Optional[str] = None, *, bits: Opti
     (default: the IMX250MZR's, (0,0) = 90°, polanalyser's convention)."""
     maps, report = _hdrkit.polar_stokes(mosaic, layout, bits)
     return Stokes(report=json.loads(report), **maps)
+
+
+def read_exposure_list(path: str) -> list:
+    """An exposure list (``FILE SECONDS`` per line, fractions such as 1/30 allowed, ``#``
+    comments, files relative to the list) as (path, seconds) pairs, as the CLI's --exposures."""
+    return [(str(p), t) for p, t in _hdrkit.read_exposure_list(str(path))]
