@@ -626,6 +626,42 @@ fn metric(
     .ok_or_else(|| PyValueError::new_err(format!("no picture metric {name:?}")))
 }
 
+/// The dynamic range of a radiance map's luminance between two percentiles, over positive,
+/// finite pixels with no channel at or above `clip_level`: a dict of low, high, ratio, stops,
+/// decibels, orders and pixels.
+#[pyfunction]
+#[pyo3(signature = (radiance, low, high, clip_level))]
+fn dynamic_range<'py>(
+    py: Python<'py>,
+    radiance: &Bound<'py, PyAny>,
+    low: f64,
+    high: f64,
+    clip_level: Option<f32>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let img = radiance_of(radiance, false, "radiance")?;
+    let p = hdrkit::metrics::RangeParams {
+        low_pct: low,
+        high_pct: high,
+        clip_level,
+    };
+    let r = py
+        .detach(|| hdrkit::metrics::dynamic_range(&img, &p))
+        .map_err(fail)?;
+    let out = PyDict::new(py);
+    for (k, v) in [
+        ("low", r.low),
+        ("high", r.high),
+        ("ratio", r.ratio),
+        ("stops", r.stops),
+        ("decibels", r.decibels),
+        ("orders", r.orders),
+    ] {
+        out.set_item(k, v)?;
+    }
+    out.set_item("pixels", r.pixels)?;
+    Ok(out)
+}
+
 /// One plane as an H×W float32 array, without a copy.
 fn plane_array(py: Python<'_>, r: Radiance) -> PyResult<Bound<'_, PyAny>> {
     let (h, w) = (r.height(), r.width());
@@ -683,6 +719,26 @@ fn read_exposure_list(path: PathBuf) -> PyResult<Vec<(PathBuf, f64)>> {
     hdrkit::io::read_exposure_list(&path).map_err(fail)
 }
 
+/// Reads a response CSV (`code,r,g,b` or `code,y`) as a levels × channels float64 array.
+#[pyfunction]
+#[pyo3(signature = (path, channel_order = "rgb"))]
+fn read_response<'py>(
+    py: Python<'py>,
+    path: PathBuf,
+    channel_order: &str,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let r = hdrkit::io::read_response(&path).map_err(fail)?;
+    response_array(py, &r, bgr(channel_order)?)
+}
+
+/// Writes a levels × channels float64 response as the CLI's CSV, atomically.
+#[pyfunction]
+#[pyo3(signature = (path, response, channel_order = "rgb"))]
+fn write_response(path: PathBuf, response: &Bound<'_, PyAny>, channel_order: &str) -> PyResult<()> {
+    let r = response_of(response, bgr(channel_order)?)?;
+    hdrkit::io::write_response(&path, &r).map_err(fail)
+}
+
 /// The native module (`hdrkit._hdrkit`).
 #[pymodule]
 fn _hdrkit(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -697,5 +753,8 @@ fn _hdrkit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(metric, m)?)?;
     m.add_function(wrap_pyfunction!(polar_stokes, m)?)?;
     m.add_function(wrap_pyfunction!(read_exposure_list, m)?)?;
+    m.add_function(wrap_pyfunction!(dynamic_range, m)?)?;
+    m.add_function(wrap_pyfunction!(read_response, m)?)?;
+    m.add_function(wrap_pyfunction!(write_response, m)?)?;
     Ok(())
 }

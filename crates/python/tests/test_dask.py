@@ -4,12 +4,14 @@ failed bracket reported without stopping the others, and a re-run that skips wha
 import subprocess
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import hdrkit
 
 pytest.importorskip("distributed", reason="SKIPPED: dask[distributed] is not installed")
-from hdrkit.dask import Bracket, brackets_in, local_client, merge_many, merge_one  # noqa: E402
+from hdrkit.dask import (  # noqa: E402
+    Bracket, brackets_in, calibrate_many, calibrate_one, local_client, merge_many, merge_one)
 
 
 @pytest.fixture(scope="module")
@@ -41,6 +43,13 @@ def test_merge_many_equals_the_serial_loop_and_reports_failures(brackets, tmp_pa
             assert (out / f"{b.name}.exr").read_bytes() == (serial / f"{b.name}.exr").read_bytes()
         again = merge_many(found, out, client=client)
         assert all(r.status == "skipped" for r in again)
+        curves = tmp_path / "curves"
+        cal = calibrate_many(found[:3], curves, client=client)
+        assert [r.status for r in cal] == ["done"] * 3
+        for b in found[:3]:
+            calibrate_one(b, str(tmp_path / "serial_curves" / f"{b.name}.csv"), "debevec", False, {})
+            assert np.array_equal(hdrkit.read_response(curves / f"{b.name}.csv"),
+                                  hdrkit.read_response(tmp_path / "serial_curves" / f"{b.name}.csv"))
     finally:
         cluster = client.cluster
         client.close()

@@ -1,6 +1,7 @@
 """The package against what it must equal: the CLI's bytes on the same inputs, OpenCV-Python on the
 same arrays, and clear exceptions for arrays it cannot take."""
 
+import json
 import subprocess
 from pathlib import Path
 
@@ -51,6 +52,11 @@ def test_calibrate_merge_tonemap_equal_the_cli_bytes(cli, simulated, tmp_path):
     picture = hdrkit.tonemap(hdrkit.read(tmp_path / "cli_noise-optimal.pfm"), "reinhard-local").picture
     assert picture.dtype == np.uint8
     assert np.array_equal(picture, hdrkit.read(png))
+
+    # The dynamic range `hdrkit info` reports (1st..99th luminance percentile).
+    info = json.loads(run(cli, "--json", "info", tmp_path / "cli_noise-optimal.pfm").stdout)
+    dr = hdrkit.dynamic_range(hdrkit.read(tmp_path / "cli_noise-optimal.pfm"))
+    assert dr.stops == info["dynamic_range_stops"] and dr.pixels > 0
 
 
 def test_channel_order_is_the_callers(simulated):

@@ -42,6 +42,10 @@ __all__ = [
     "Stokes",
     "polar_stokes",
     "read_exposure_list",
+    "DynamicRange",
+    "dynamic_range",
+    "read_response",
+    "write_response",
 ]
 
 
@@ -245,3 +249,38 @@ def read_exposure_list(path: str) -> list:
     """An exposure list (``FILE SECONDS`` per line, fractions such as 1/30 allowed, ``#``
     comments, files relative to the list) as (path, seconds) pairs, as the CLI's --exposures."""
     return [(str(p), t) for p, t in _hdrkit.read_exposure_list(str(path))]
+
+
+@dataclass(frozen=True)
+class DynamicRange:
+    """The dynamic range of a map's Rec. 709 luminance between two percentiles: the luminances
+    there, their ratio, in stops (log2), decibels (20·log10) and orders (log10), and the pixels
+    that counted."""
+
+    low: float
+    high: float
+    ratio: float
+    stops: float
+    decibels: float
+    orders: float
+    pixels: int
+
+
+def dynamic_range(radiance: np.ndarray, low: float = 1.0, high: float = 99.0,
+                  clip_level: Optional[float] = None) -> DynamicRange:
+    """Dynamic range of a float32 radiance map between the ``low`` and ``high`` luminance
+    percentiles (1 and 99 by default, as HDR Toolbox's robust ``imDynamicRange``), over
+    positive, finite pixels with no channel at or above ``clip_level``."""
+    return DynamicRange(**_hdrkit.dynamic_range(radiance, low, high, clip_level))
+
+
+def read_response(path: str, channel_order: str = "rgb") -> np.ndarray:
+    """Reads a response CSV (the CLI's ``code,r,g,b`` or ``code,y``) as levels × channels f⁻¹."""
+    return _hdrkit.read_response(str(path), channel_order)
+
+
+def write_response(path: str, response: np.ndarray, channel_order: str = "rgb") -> None:
+    """Writes levels × channels f⁻¹ as the CLI's response CSV, atomically."""
+    if isinstance(response, Calibration):
+        response = response.response
+    _hdrkit.write_response(str(path), response, channel_order)

@@ -98,6 +98,52 @@ def local_client(workers: Optional[int] = None):
     return Client(cluster)
 
 
+def calibrate_one(bracket: Bracket, output: str, method: str, overwrite: bool, options: dict) -> Outcome:
+    """One task: recover one bracket's response, write it as the CLI's CSV (atomically)."""
+    t0 = time.perf_counter()
+    if not overwrite and Path(output).exists():
+        return Outcome(bracket.name, output, "skipped")
+    try:
+        images = [hdrkit.read(f) for f in bracket.frames]
+        cal = hdrkit.calibrate(images, bracket.times, method=method, **options)
+        Path(output).parent.mkdir(parents=True, exist_ok=True)
+        hdrkit.write_response(output, cal.response)
+        return Outcome(bracket.name, output, "done", seconds=time.perf_counter() - t0,
+                       report=cal.report)
+    except Exception as e:  # reported per bracket; the others go on
+        return Outcome(bracket.name, output, "failed", error=f"{type(e).__name__}: {e}",
+                       seconds=time.perf_counter() - t0)
+
+
+def run_many(task, brackets: Sequence[Bracket], outputs: Sequence[str], args: tuple, *,
+             what: str, client: Any = None, scheduler: Optional[str] = None,
+             workers: Optional[int] = None, progress: Optional[bool] = None) -> list:
+    """Submits ``task(bracket, output, *args)`` for every bracket and gathers the Outcomes in
+    order, on ``client``, a client of ``scheduler``, or a :func:`local_client` closed at the end;
+    a line on stderr as tasks finish when ``progress`` (default: stderr is a terminal)."""
+    from distributed import Client, as_completed
+
+    own = None
+    if client is None:
+        own = Client(scheduler) if scheduler else local_client(workers)
+        client = own
+    try:
+        futures = [client.submit(task, b, o, *args, pure=False) for b, o in zip(brackets, outputs)]
+        show = sys.stderr.isatty() if progress is None else progress
+        for done, _ in enumerate(as_completed(futures), 1):
+            if show:
+                print(f"\r{what} {done}/{len(futures)} brackets", end="", file=sys.stderr, flush=True)
+        if show:
+            print(file=sys.stderr)
+        return [f.result() for f in futures]
+    finally:
+        if own is not None:
+            cluster = own.cluster
+            own.close()
+            if cluster is not None:
+                cluster.close()
+
+
 def merge_many(brackets: Sequence[Bracket], out_dir: str, *, calibration: str = "debevec",
                method: str = "noise-optimal", extension: str = "exr", overwrite: bool = False,
                client: Any = None, scheduler: Optional[str] = None, workers: Optional[int] = None,
@@ -111,28 +157,20 @@ def merge_many(brackets: Sequence[Bracket], out_dir: str, *, calibration: str = 
     ``overwrite``. ``progress``: a line on stderr as brackets finish (default: when stderr is a
     terminal). Returns one :class:`Outcome` per bracket, in the given order.
     """
-    from distributed import Client, as_completed
+    outputs = [str(Path(out_dir) / f"{b.name}.{extension}") for b in brackets]
+    return run_many(merge_one, brackets, outputs, (calibration, method, overwrite, options),
+                    what="merged", client=client, scheduler=scheduler, workers=workers,
+                    progress=progress)
 
-    own = None
-    if client is None:
-        own = Client(scheduler) if scheduler else local_client(workers)
-        client = own
-    try:
-        outputs = [str(Path(out_dir) / f"{b.name}.{extension}") for b in brackets]
-        futures = [client.submit(merge_one, b, o, calibration, method, overwrite, options, pure=False)
-                   for b, o in zip(brackets, outputs)]
-        show = sys.stderr.isatty() if progress is None else progress
-        done = 0
-        for _ in as_completed(futures):
-            done += 1
-            if show:
-                print(f"\rmerged {done}/{len(futures)} brackets", end="", file=sys.stderr, flush=True)
-        if show:
-            print(file=sys.stderr)
-        return [f.result() for f in futures]
-    finally:
-        if own is not None:
-            cluster = own.cluster
-            own.close()
-            if cluster is not None:
-                cluster.close()
+
+def calibrate_many(brackets: Sequence[Bracket], out_dir: str, *, method: str = "debevec",
+                   overwrite: bool = False, client: Any = None, scheduler: Optional[str] = None,
+                   workers: Optional[int] = None, progress: Optional[bool] = None,
+                   **options: Any) -> list:
+    """Recovers every bracket's response into ``out_dir/<name>.csv`` (the CLI's response CSV),
+    one Dask task each; ``method`` and ``options`` as :func:`hdrkit.calibrate`, the rest as
+    :func:`merge_many`."""
+    outputs = [str(Path(out_dir) / f"{b.name}.csv") for b in brackets]
+    return run_many(calibrate_one, brackets, outputs, (method, overwrite, options),
+                    what="calibrated", client=client, scheduler=scheduler, workers=workers,
+                    progress=progress)
