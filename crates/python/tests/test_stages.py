@@ -59,6 +59,24 @@ def test_calibrate_merge_tonemap_equal_the_cli_bytes(cli, simulated, tmp_path):
     assert dr.stops == info["dynamic_range_stops"] and dr.pixels > 0
 
 
+def test_simulate_equals_the_cli(cli, simulated, tmp_path):
+    d, images, times = simulated
+    sim = hdrkit.simulate()
+    assert len(sim.images) == len(images)
+    for ours, theirs in zip(sim.images, images):
+        assert np.array_equal(ours, theirs)
+    assert sim.times == times
+    assert np.array_equal(sim.radiance, hdrkit.read(d / "truth.exr"))
+    assert np.array_equal(sim.response, hdrkit.read_response(d / "response_true.csv"))
+    small = hdrkit.simulate(scene="chart", width=64, height=48, frames=3, bits=12, seed=3)
+    assert small.images[0].shape == (48, 64, 3) and small.images[0].dtype == np.uint16
+    assert len(small.times) == 3 and small.response.shape == (4096, 3)
+    with pytest.raises(ValueError, match="do not apply to a given radiance map"):
+        hdrkit.simulate(sim.radiance, width=10)
+    with pytest.raises(ValueError, match="frames does not apply with times"):
+        hdrkit.simulate(frames=3, times=[0.1, 1.0])
+
+
 def test_channel_order_is_the_callers(simulated):
     _, images, times = simulated
     bgr = [np.ascontiguousarray(i[..., ::-1]) for i in images]

@@ -46,6 +46,8 @@ __all__ = [
     "dynamic_range",
     "read_response",
     "write_response",
+    "Simulated",
+    "simulate",
 ]
 
 
@@ -284,3 +286,24 @@ def write_response(path: str, response: np.ndarray, channel_order: str = "rgb") 
     if isinstance(response, Calibration):
         response = response.response
     _hdrkit.write_response(str(path), response, channel_order)
+
+
+@dataclass(frozen=True)
+class Simulated:
+    """A virtual camera's exposure stack with its ground truth: ``images`` (H×W×C codes),
+    ``times`` (seconds), the true ``radiance`` (float32) and the camera's true inverse
+    ``response`` (levels × channels, in the radiance's units per second)."""
+
+    images: list
+    times: list
+    radiance: np.ndarray
+    response: np.ndarray
+
+
+def simulate(radiance: Optional[np.ndarray] = None, **options: Any) -> Simulated:
+    """The virtual camera, as ``hdrkit simulate``: a built-in scene (or ``radiance``, a float32
+    map) through a response curve, shot and read noise and quantisation, at exposure times that
+    cover it (or ``times``). Options (the CLI's names and defaults): scene, width, height,
+    channels, frames, times, curve, bits, full_well, read_noise, shot_noise, seed."""
+    images, times, truth, response = _hdrkit.simulate(radiance, dict(options))
+    return Simulated(images=images, times=times, radiance=truth, response=response)
