@@ -64,27 +64,39 @@ def brackets_in(folder: str, list_name: str = "exposures.txt") -> list:
     return [Bracket.from_list(str(p)) for p in sorted(Path(folder).rglob(list_name))]
 
 
-def merge_one(bracket: Bracket, output: str, calibration: str, method: str, overwrite: bool,
-              options: dict) -> Outcome:
-    """One task: calibrate (``calibration``, or the response array given as ``options["response"]``)
-    and merge one bracket, write ``output`` atomically. Never raises: a failure is an Outcome."""
+def guarded(bracket: Bracket, output: str, overwrite: bool, work) -> Outcome:
+    """Runs ``work(images)`` on one bracket's frames, which writes ``output`` and returns its
+    report: skipped when ``output`` exists (unless ``overwrite``), and never raising — a failure
+    is an Outcome naming the error, so the other brackets go on."""
     t0 = time.perf_counter()
     if not overwrite and Path(output).exists():
         return Outcome(bracket.name, output, "skipped")
     try:
         images = [hdrkit.read(f) for f in bracket.frames]
-        options = dict(options)
-        response = options.pop("response", None)
-        if response is None:
-            response = hdrkit.calibrate(images, bracket.times, method=calibration).response
-        merged = hdrkit.merge(images, bracket.times, response=response, method=method, **options)
         Path(output).parent.mkdir(parents=True, exist_ok=True)
-        hdrkit.write(output, merged.radiance)
-        return Outcome(bracket.name, output, "done", seconds=time.perf_counter() - t0,
-                       report=merged.report)
-    except Exception as e:  # reported per bracket; the others go on
+        report = work(images)
+        return Outcome(bracket.name, output, "done", seconds=time.perf_counter() - t0, report=report)
+    except Exception as e:
         return Outcome(bracket.name, output, "failed", error=f"{type(e).__name__}: {e}",
                        seconds=time.perf_counter() - t0)
+
+
+def merge_one(bracket: Bracket, output: str, calibration: str, method: str, overwrite: bool,
+              options: dict) -> Outcome:
+    """One task: calibrate (``calibration``, or the response array given as ``options["response"]``)
+    and merge one bracket, write ``output`` atomically."""
+    options = dict(options)
+    response = options.pop("response", None)
+
+    def work(images):
+        r = response
+        if r is None:
+            r = hdrkit.calibrate(images, bracket.times, method=calibration).response
+        merged = hdrkit.merge(images, bracket.times, response=r, method=method, **options)
+        hdrkit.write(output, merged.radiance)
+        return merged.report
+
+    return guarded(bracket, output, overwrite, work)
 
 
 def local_client(workers: Optional[int] = None):
@@ -100,19 +112,13 @@ def local_client(workers: Optional[int] = None):
 
 def calibrate_one(bracket: Bracket, output: str, method: str, overwrite: bool, options: dict) -> Outcome:
     """One task: recover one bracket's response, write it as the CLI's CSV (atomically)."""
-    t0 = time.perf_counter()
-    if not overwrite and Path(output).exists():
-        return Outcome(bracket.name, output, "skipped")
-    try:
-        images = [hdrkit.read(f) for f in bracket.frames]
+
+    def work(images):
         cal = hdrkit.calibrate(images, bracket.times, method=method, **options)
-        Path(output).parent.mkdir(parents=True, exist_ok=True)
         hdrkit.write_response(output, cal.response)
-        return Outcome(bracket.name, output, "done", seconds=time.perf_counter() - t0,
-                       report=cal.report)
-    except Exception as e:  # reported per bracket; the others go on
-        return Outcome(bracket.name, output, "failed", error=f"{type(e).__name__}: {e}",
-                       seconds=time.perf_counter() - t0)
+        return cal.report
+
+    return guarded(bracket, output, overwrite, work)
 
 
 def run_many(task, brackets: Sequence[Bracket], outputs: Sequence[str], args: tuple, *,
