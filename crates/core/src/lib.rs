@@ -24,11 +24,11 @@ pub mod stats;
 pub mod testdata;
 mod weight;
 
-pub use codes::{CodeData, CodeImage};
+pub use codes::{CodeData, CodeImage, CodeSlice, CodeView};
 pub use error::{CoreError, Result};
 pub use image::{Image, Radiance};
 pub use response::Response;
-pub use stack::{ExposureStack, Frame};
+pub use stack::{ExposureStack, Frame, FrameView, StackView};
 pub use weight::Weight;
 
 /// Rec. 709 (sRGB) luminance coefficients of linear R, G, B: the luminance every hdrkit stage

@@ -1,4 +1,4 @@
-use crate::codes::CodeImage;
+use crate::codes::{CodeImage, CodeView};
 use crate::error::{CoreError, Result};
 
 /// One exposure of a stack: the codes, the exposure time in seconds, and a name for messages
@@ -19,70 +19,29 @@ pub struct ExposureStack {
     frames: Vec<Frame>,
 }
 
+impl Frame {
+    /// The frame, borrowed.
+    pub fn view(&self) -> FrameView<'_> {
+        FrameView {
+            image: self.image.view(),
+            time: self.time,
+            name: &self.name,
+        }
+    }
+}
+
 impl ExposureStack {
     /// Validates the frames; every error names the offending frame.
     pub fn new(frames: Vec<Frame>) -> Result<Self> {
-        if frames.len() < 2 {
-            let which = frames
-                .first()
-                .map(|f| format!(" ({})", f.name))
-                .unwrap_or_default();
-            return Err(CoreError::Stack(format!(
-                "an exposure stack needs at least 2 images, got {}{which}",
-                frames.len()
-            )));
-        }
-        let first = &frames[0];
-        for f in &frames {
-            let (a, b) = (&first.image, &f.image);
-            if (a.width(), a.height()) != (b.width(), b.height()) {
-                return Err(CoreError::Stack(format!(
-                    "{}: image is {}x{}, but {} is {}x{}",
-                    f.name,
-                    b.width(),
-                    b.height(),
-                    first.name,
-                    a.width(),
-                    a.height()
-                )));
-            }
-            if a.channels() != b.channels() {
-                return Err(CoreError::Stack(format!(
-                    "{}: image has {} channels, but {} has {}",
-                    f.name,
-                    b.channels(),
-                    first.name,
-                    a.channels()
-                )));
-            }
-            if a.bits() != b.bits() {
-                return Err(CoreError::Stack(format!(
-                    "{}: image is {}-bit, but {} is {}-bit",
-                    f.name,
-                    b.bits(),
-                    first.name,
-                    a.bits()
-                )));
-            }
-            if !(f.time.is_finite() && f.time > 0.0) {
-                return Err(CoreError::Stack(format!(
-                    "{}: exposure time {} s is not a positive finite number",
-                    f.name, f.time
-                )));
-            }
-        }
-        for (i, f) in frames.iter().enumerate() {
-            if let Some(g) = frames[..i]
-                .iter()
-                .find(|g| (g.time - f.time).abs() <= 1e-9 * f.time)
-            {
-                return Err(CoreError::Stack(format!(
-                    "{}: exposure time {} s is the same as that of {}; each image needs its own exposure",
-                    f.name, f.time, g.name
-                )));
-            }
-        }
+        StackView::new(frames.iter().map(Frame::view).collect())?;
         Ok(ExposureStack { frames })
+    }
+
+    /// The stack, borrowed (what the merge reads).
+    pub fn view(&self) -> StackView<'_> {
+        StackView {
+            frames: self.frames.iter().map(Frame::view).collect(),
+        }
     }
 
     /// The frames in the order given.
@@ -172,6 +131,140 @@ impl ExposureStack {
     }
 }
 
+/// One exposure whose codes are borrowed (see [`CodeView`]).
+#[derive(Clone, Copy, Debug)]
+pub struct FrameView<'a> {
+    /// Camera codes.
+    pub image: CodeView<'a>,
+    /// Exposure time in seconds (as [`Frame::time`]).
+    pub time: f64,
+    /// Where the frame came from, used in error messages.
+    pub name: &'a str,
+}
+
+/// An exposure stack whose codes are borrowed: the same checks as [`ExposureStack::new`], so a
+/// caller's buffers merge without a copy. An [`ExposureStack`] lends one with
+/// [`ExposureStack::view`] (or `StackView::from(&stack)`).
+#[derive(Clone, Debug)]
+pub struct StackView<'a> {
+    frames: Vec<FrameView<'a>>,
+}
+
+impl<'a> StackView<'a> {
+    /// Validates the frames; every error names the offending frame.
+    pub fn new(frames: Vec<FrameView<'a>>) -> Result<Self> {
+        if frames.len() < 2 {
+            let which = frames
+                .first()
+                .map(|f| format!(" ({})", f.name))
+                .unwrap_or_default();
+            return Err(CoreError::Stack(format!(
+                "an exposure stack needs at least 2 images, got {}{which}",
+                frames.len()
+            )));
+        }
+        let first = &frames[0];
+        for f in &frames {
+            let (a, b) = (&first.image, &f.image);
+            if (a.width(), a.height()) != (b.width(), b.height()) {
+                return Err(CoreError::Stack(format!(
+                    "{}: image is {}x{}, but {} is {}x{}",
+                    f.name,
+                    b.width(),
+                    b.height(),
+                    first.name,
+                    a.width(),
+                    a.height()
+                )));
+            }
+            if a.channels() != b.channels() {
+                return Err(CoreError::Stack(format!(
+                    "{}: image has {} channels, but {} has {}",
+                    f.name,
+                    b.channels(),
+                    first.name,
+                    a.channels()
+                )));
+            }
+            if a.bits() != b.bits() {
+                return Err(CoreError::Stack(format!(
+                    "{}: image is {}-bit, but {} is {}-bit",
+                    f.name,
+                    b.bits(),
+                    first.name,
+                    a.bits()
+                )));
+            }
+            if !(f.time.is_finite() && f.time > 0.0) {
+                return Err(CoreError::Stack(format!(
+                    "{}: exposure time {} s is not a positive finite number",
+                    f.name, f.time
+                )));
+            }
+        }
+        for (i, f) in frames.iter().enumerate() {
+            if let Some(g) = frames[..i]
+                .iter()
+                .find(|g| (g.time - f.time).abs() <= 1e-9 * f.time)
+            {
+                return Err(CoreError::Stack(format!(
+                    "{}: exposure time {} s is the same as that of {}; each image needs its own exposure",
+                    f.name, f.time, g.name
+                )));
+            }
+        }
+        Ok(StackView { frames })
+    }
+    /// The frames in the order given.
+    pub fn frames(&self) -> &[FrameView<'a>] {
+        &self.frames
+    }
+    /// Number of frames.
+    pub fn len(&self) -> usize {
+        self.frames.len()
+    }
+    /// Always false: a valid stack has at least two frames.
+    pub fn is_empty(&self) -> bool {
+        self.frames.is_empty()
+    }
+    /// Width of every frame.
+    pub fn width(&self) -> usize {
+        self.frames[0].image.width()
+    }
+    /// Height of every frame.
+    pub fn height(&self) -> usize {
+        self.frames[0].image.height()
+    }
+    /// Channels of every frame.
+    pub fn channels(&self) -> usize {
+        self.frames[0].image.channels()
+    }
+    /// Bit depth of every frame.
+    pub fn bits(&self) -> u8 {
+        self.frames[0].image.bits()
+    }
+    /// Code levels, `2^bits`.
+    pub fn levels(&self) -> usize {
+        1usize << self.bits()
+    }
+    /// Exposure times in frame order.
+    pub fn times(&self) -> Vec<f64> {
+        self.frames.iter().map(|f| f.time).collect()
+    }
+}
+
+impl<'a> From<&'a ExposureStack> for StackView<'a> {
+    fn from(stack: &'a ExposureStack) -> Self {
+        stack.view()
+    }
+}
+
+impl<'a> From<&StackView<'a>> for StackView<'a> {
+    fn from(stack: &StackView<'a>) -> Self {
+        stack.clone()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -217,5 +310,26 @@ mod tests {
         let bad = ExposureStack::new(vec![f(40, 2.0, "a"), f(90, 1.0, "b")]).unwrap();
         let e = bad.check_exposure_order().unwrap_err().to_string();
         assert!(e.contains("a (2 s) is darker than b (1 s)"), "{e}");
+    }
+
+    #[test]
+    fn a_borrowed_stack_is_checked_as_an_owned_one() {
+        let (a, b) = (vec![7u8; 4], vec![9u8; 6]);
+        let view = |data: &'static [u8], w, t, name: &'static str| FrameView {
+            image: CodeView::new(w, 2, 1, 8, crate::CodeSlice::U8(data)).unwrap(),
+            time: t,
+            name,
+        };
+        let (a, b): (&'static [u8], &'static [u8]) = (a.leak(), b.leak());
+        let e = StackView::new(vec![view(a, 2, 1.0, "a"), view(b, 3, 2.0, "b")]).unwrap_err();
+        assert!(e.to_string().contains("b: image is 3x2"), "{e}");
+        let e = StackView::new(vec![view(a, 2, 1.0, "a"), view(a, 2, 1.0, "c")]).unwrap_err();
+        assert!(e.to_string().contains("same as that of a"), "{e}");
+        let ok = StackView::new(vec![view(a, 2, 1.0, "a"), view(a, 2, 0.5, "c")]).unwrap();
+        let owned = ExposureStack::new(vec![frame(2, 1.0, "a"), frame(2, 0.5, "c")]).unwrap();
+        let lent = owned.view();
+        assert_eq!(ok.times(), lent.times());
+        assert_eq!(ok.frames()[1].image, lent.frames()[1].image);
+        assert_eq!((lent.width(), lent.height(), lent.bits()), (2, 2, 8));
     }
 }

@@ -6,7 +6,7 @@ use crate::fallback::Fallback;
 use crate::fastexp;
 use crate::lut::{row, Code, Pair, RowRef, Tables};
 use crate::rows::merge_rows;
-use hdrkit_core::{CodeData, ExposureStack, Image, Radiance, Response, Weight};
+use hdrkit_core::{CodeSlice, Image, Radiance, Response, StackView, Weight};
 
 /// Parameters of [`merge_debevec`].
 #[derive(Clone, Debug, PartialEq, Default)]
@@ -40,8 +40,8 @@ pub struct MergeReport {
 
 /// Merges `stack` through the inverse `response` (resampled to the stack's bit depth and, for a
 /// one-channel response, repeated over its channels). `progress` receives (rows done, rows).
-pub fn merge_debevec(
-    stack: &ExposureStack,
+pub fn merge_debevec<'s>(
+    stack: impl Into<StackView<'s>>,
     response: &Response,
     params: &MergeParams,
     progress: hdrkit_core::Progress<'_>,
@@ -51,13 +51,14 @@ pub fn merge_debevec(
 
 /// [`merge_debevec`] with optional per-frame masks (one channel, the stack's size; 0 = leave this
 /// frame out at this pixel), e.g. ghost masks from deghosting.
-pub fn merge_debevec_masked(
-    stack: &ExposureStack,
+pub fn merge_debevec_masked<'s>(
+    stack: impl Into<StackView<'s>>,
     response: &Response,
     params: &MergeParams,
     masks: Option<&[Image<u8>]>,
     progress: hdrkit_core::Progress<'_>,
 ) -> Result<(Radiance, MergeReport)> {
+    let stack = &stack.into();
     check_masks(stack, masks)?;
     let tables = Tables::new(stack, response, params.weight)?;
     let (w, h, ch) = (stack.width(), stack.height(), stack.channels());
@@ -69,7 +70,7 @@ pub fn merge_debevec_masked(
         .iter()
         .zip(&ln_t)
         .map(|(f, &lt)| {
-            if matches!(f.image.data(), CodeData::U8(_)) {
+            if matches!(f.image.data(), CodeSlice::U8(_)) {
                 tables.frame_u8(lt)
             } else {
                 vec![]
@@ -79,7 +80,7 @@ pub fn merge_debevec_masked(
     let any_u16 = stack
         .frames()
         .iter()
-        .any(|f| matches!(f.image.data(), CodeData::U16(_)));
+        .any(|f| matches!(f.image.data(), CodeSlice::U16(_)));
     let shared_u16 = if any_u16 { tables.shared_u16() } else { vec![] };
     let fallback = Fallback::new(stack, &tables.lin);
 
@@ -136,7 +137,7 @@ fn add_where_allowed(acc: &mut [Pair], frame_acc: &[Pair], mask_row: &[u8], ch: 
 }
 
 /// Per-frame masks must be one channel of the stack's size, one per frame.
-pub(crate) fn check_masks(stack: &ExposureStack, masks: Option<&[Image<u8>]>) -> Result<()> {
+pub(crate) fn check_masks(stack: &StackView<'_>, masks: Option<&[Image<u8>]>) -> Result<()> {
     let Some(m) = masks else { return Ok(()) };
     let bad = |msg: String| Err(hdrkit_core::CoreError::Parameter(msg).into());
     if m.len() != stack.len() {
@@ -242,7 +243,7 @@ fn finish_row(out: &mut [f32], acc: &[Pair], ch: usize, y: usize, fb: &Fallback)
 #[cfg(test)]
 mod tests {
     use super::*;
-    use hdrkit_core::{CodeImage, Frame};
+    use hdrkit_core::{CodeImage, ExposureStack, Frame};
 
     fn stack_from(e: &[f64], times: &[f64]) -> ExposureStack {
         hdrkit_testkit::stack_from_fn(e.len(), 1, 8, times, |i, t| {

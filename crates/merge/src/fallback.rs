@@ -1,31 +1,31 @@
 //! The policy for channels that no exposure saw usably (black or clipped in all of them), shared
 //! by every merge. See [`crate::MergeReport`] for the rule.
 
-use hdrkit_core::{CodeImage, ExposureStack};
+use hdrkit_core::{CodeView, StackView};
 
 /// What the policy needs: the shortest and longest exposures and the linear inverse response.
 pub(crate) struct Fallback<'a> {
     /// Per channel f⁻¹(z) over the stack's codes.
     lin: &'a [Vec<f32>],
     levels: usize,
-    short: &'a CodeImage,
-    long: &'a CodeImage,
+    short: CodeView<'a>,
+    long: CodeView<'a>,
     t_short: f32,
     t_long: f32,
 }
 
 impl<'a> Fallback<'a> {
     /// The policy for `stack`, with `lin[c][z]` = f⁻¹ of code z in channel c.
-    pub fn new(stack: &'a ExposureStack, lin: &'a [Vec<f32>]) -> Self {
+    pub fn new(stack: &StackView<'a>, lin: &'a [Vec<f32>]) -> Self {
         Self::of_frames(stack, lin, None)
     }
 
     /// The policy for `stack` without frame `skip` (a leave-one-out merge).
-    pub fn excluding(stack: &'a ExposureStack, lin: &'a [Vec<f32>], skip: usize) -> Self {
+    pub fn excluding(stack: &StackView<'a>, lin: &'a [Vec<f32>], skip: usize) -> Self {
         Self::of_frames(stack, lin, Some(skip))
     }
 
-    fn of_frames(stack: &'a ExposureStack, lin: &'a [Vec<f32>], skip: Option<usize>) -> Self {
+    fn of_frames(stack: &StackView<'a>, lin: &'a [Vec<f32>], skip: Option<usize>) -> Self {
         let t = stack.times();
         let kept = || (0..t.len()).filter(|&j| Some(j) != skip || t.len() == 1);
         let shortest = kept().min_by(|&a, &b| t[a].total_cmp(&t[b])).unwrap_or(0);
@@ -33,8 +33,8 @@ impl<'a> Fallback<'a> {
         Fallback {
             lin,
             levels: stack.levels(),
-            short: &stack.frames()[shortest].image,
-            long: &stack.frames()[longest].image,
+            short: stack.frames()[shortest].image,
+            long: stack.frames()[longest].image,
             t_short: t[shortest] as f32,
             t_long: t[longest] as f32,
         }
@@ -97,10 +97,11 @@ impl<'a> Fallback<'a> {
 /// exposure, 255 where some channel is clipped high in every exposure, 128 where some channel is
 /// black in every exposure (and none clipped high). A code is unusable when it is 0, the largest
 /// code, or maps to f⁻¹ = 0 — the rule every merge applies.
-pub fn clipping_mask(
-    stack: &ExposureStack,
+pub fn clipping_mask<'s>(
+    stack: impl Into<StackView<'s>>,
     response: &hdrkit_core::Response,
 ) -> crate::Result<hdrkit_core::Image<u8>> {
+    let stack = &stack.into();
     let r = response
         .resample(stack.bits())?
         .with_channels(stack.channels())?;

@@ -1,7 +1,7 @@
 //! Lookup tables of the merge kernels and the code-row access they share.
 
 use crate::error::Result;
-use hdrkit_core::{CodeData, CodeImage, ExposureStack, Response, Weight};
+use hdrkit_core::{CodeSlice, CodeView, Response, StackView, Weight};
 
 /// One table entry: `[w(z)·(ln f⁻¹(z) − ln t), w(z)]` for per-frame tables, or
 /// `[w(z)·ln f⁻¹(z), w(z)]` for the shared 16-bit tables. Adding entries gives the numerator and
@@ -21,7 +21,7 @@ pub(crate) struct Tables {
 }
 
 impl Tables {
-    pub fn new(stack: &ExposureStack, response: &Response, weight: Weight) -> Result<Tables> {
+    pub fn new(stack: &StackView<'_>, response: &Response, weight: Weight) -> Result<Tables> {
         response.check_increasing()?;
         let r = response
             .resample(stack.bits())?
@@ -110,10 +110,10 @@ pub(crate) enum RowRef<'a> {
 
 /// Row `y` of `img`.
 #[inline]
-pub(crate) fn row(img: &CodeImage, y: usize) -> RowRef<'_> {
+pub(crate) fn row<'a>(img: &CodeView<'a>, y: usize) -> RowRef<'a> {
     let n = img.width() * img.channels();
     match img.data() {
-        CodeData::U8(v) => RowRef::U8(&v[y * n..(y + 1) * n]),
-        CodeData::U16(v) => RowRef::U16(&v[y * n..(y + 1) * n]),
+        CodeSlice::U8(v) => RowRef::U8(&v[y * n..(y + 1) * n]),
+        CodeSlice::U16(v) => RowRef::U16(&v[y * n..(y + 1) * n]),
     }
 }

@@ -7,7 +7,7 @@ use crate::error::MergeError;
 use crate::error::Result;
 use crate::noise::{merge_noise_optimal, NoiseMergeParams, NoiseModel};
 use crate::robertson::{merge_robertson_masked, RobertsonMergeParams};
-use hdrkit_core::{ExposureStack, Image, Radiance, Response, Weight};
+use hdrkit_core::{Image, Radiance, Response, StackView, Weight};
 
 /// A merge method with its parameters.
 #[derive(Clone, Debug, PartialEq)]
@@ -169,13 +169,14 @@ impl Merged {
 
 /// Merges `stack` through `response` with `method`; `masks` as for
 /// [`crate::merge_debevec_masked`], `progress` as each method reports it.
-pub fn merge(
-    stack: &ExposureStack,
+pub fn merge<'s>(
+    stack: impl Into<StackView<'s>>,
     response: &Response,
     method: &MergeMethod,
     masks: Option<&[Image<u8>]>,
     progress: hdrkit_core::Progress<'_>,
 ) -> Result<Merged> {
+    let stack = &stack.into();
     let plain = |(radiance, report)| Merged {
         radiance,
         report,
@@ -247,6 +248,59 @@ mod tests {
         }
         for &k in MergeKind::ALL {
             assert_eq!(k.to_string().parse::<MergeKind>(), Ok(k));
+        }
+    }
+
+    #[test]
+    fn a_borrowed_stack_merges_to_the_same_values_as_an_owned_one() {
+        use hdrkit_core::{CodeImage, CodeSlice, CodeView, ExposureStack, Frame, FrameView};
+        let (w, h, c, times) = (9, 7, 3, [0.25, 1.0, 4.0]);
+        let codes: Vec<Vec<u8>> = times
+            .iter()
+            .map(|&t| {
+                (0..w * h * c)
+                    .map(|i| ((i * 37 % 101) as f64 * 0.7 * t).min(255.0) as u8)
+                    .collect()
+            })
+            .collect();
+        let owned = ExposureStack::new(
+            codes
+                .iter()
+                .zip(times)
+                .map(|(v, time)| Frame {
+                    image: CodeImage::from_u8(w, h, c, v.clone()).unwrap(),
+                    time,
+                    name: format!("{time}"),
+                })
+                .collect(),
+        )
+        .unwrap();
+        let lent = StackView::new(
+            codes
+                .iter()
+                .zip(times)
+                .map(|(v, time)| FrameView {
+                    image: CodeView::new(w, h, c, 8, CodeSlice::U8(v)).unwrap(),
+                    time,
+                    name: "lent",
+                })
+                .collect(),
+        )
+        .unwrap();
+        let response =
+            Response::new(8, vec![(0..256).map(|z| z as f64 / 255.0).collect()]).unwrap();
+        for method in [
+            MergeMethod::default(),
+            MergeMethod::opencv_debevec(),
+            MergeMethod::Robertson(RobertsonMergeParams::default()),
+        ] {
+            let a = merge(&owned, &response, &method, None, &hdrkit_core::no_progress).unwrap();
+            let b = merge(&lent, &response, &method, None, &hdrkit_core::no_progress).unwrap();
+            assert_eq!(a.radiance.data(), b.radiance.data(), "{}", method.name());
+            assert_eq!(
+                a.variance.map(|v| v.into_vec()),
+                b.variance.map(|v| v.into_vec())
+            );
         }
     }
 }

@@ -19,7 +19,7 @@ use crate::error::Result;
 use crate::fallback::Fallback;
 use crate::lut::{row, RowRef};
 use crate::noise_kernel::{accumulate, channel_taper, Entry, FrameRow, Gathered, Sums};
-use hdrkit_core::{ExposureStack, Image, Radiance, Response, Weight};
+use hdrkit_core::{Image, Radiance, Response, StackView, Weight};
 use rayon::prelude::*;
 
 /// Noise of one exposure, in the response's units v of relative exposure (f⁻¹(mid code) = 1):
@@ -111,7 +111,7 @@ fn smoothstep(u: f64) -> f64 {
 }
 
 impl NoiseTables {
-    fn new(stack: &ExposureStack, response: &Response) -> Result<Self> {
+    fn new(stack: &StackView<'_>, response: &Response) -> Result<Self> {
         response.check_increasing()?;
         let r = response
             .resample(stack.bits())?
@@ -165,13 +165,14 @@ impl NoiseTables {
 }
 
 /// Merges `stack` with inverse-variance weights; `masks` as for [`crate::merge_debevec_masked`].
-pub fn merge_noise_optimal(
-    stack: &ExposureStack,
+pub fn merge_noise_optimal<'s>(
+    stack: impl Into<StackView<'s>>,
     response: &Response,
     params: &NoiseMergeParams,
     masks: Option<&[Image<u8>]>,
     progress: hdrkit_core::Progress<'_>,
 ) -> Result<NoiseMerge> {
+    let stack = &stack.into();
     let Start {
         tables,
         mut estimate,
@@ -205,7 +206,7 @@ struct Start {
 }
 
 fn start(
-    stack: &ExposureStack,
+    stack: &StackView<'_>,
     response: &Response,
     params: &NoiseMergeParams,
     masks: Option<&[Image<u8>]>,
@@ -244,12 +245,13 @@ fn start(
 /// whole stack and the weights of the last pass are evaluated at the all-frames estimate, so all
 /// of them cost about one merge. Values that no other frame sees usably take the merge's bound
 /// from the other frames (see [`MergeReport`]). Also returns the noise model.
-pub fn leave_one_out(
-    stack: &ExposureStack,
+pub fn leave_one_out<'s>(
+    stack: impl Into<StackView<'s>>,
     response: &Response,
     params: &NoiseMergeParams,
     held: &[usize],
 ) -> Result<(NoiseModel, Vec<Radiance>)> {
+    let stack = &stack.into();
     if let Some(&k) = held.iter().find(|&&k| k >= stack.len()) {
         return Err(hdrkit_core::CoreError::Stack(format!(
             "held-out frame {k} is not in a stack of {} frames",
@@ -336,7 +338,7 @@ fn model_terms(model: NoiseModel) -> [f32; 3] {
 
 /// One refinement: weights from the noise model at the current estimate.
 fn weighted_pass(
-    stack: &ExposureStack,
+    stack: &StackView<'_>,
     t: &NoiseTables,
     estimate: &Radiance,
     model: NoiseModel,
@@ -392,7 +394,7 @@ fn weighted_pass(
 /// with `w = τ(z)·t²/σ²(x̂·t, z)`, `X = f⁻¹(z)/t` and the taper τ; the estimate is `Σ w X / Σ w`
 /// and its variance `Σ τ w / (Σ w)²` (`Σ w² Var(X)` with `Var(X) = σ²/t²`).
 fn add_frame(
-    image: &hdrkit_core::CodeImage,
+    image: &hdrkit_core::CodeView<'_>,
     y: usize,
     (estimate, time, noise, mask): (&[f32], f32, [f32; 3], Option<&[u8]>),
     ch: usize,
@@ -424,7 +426,7 @@ fn add_frame(
 /// the squared residuals over that of a χ²₁ variable), the quantisation part removed, then
 /// non-negative least squares of `var = shot·v + read²` weighted by the bin counts.
 fn fit_noise_model(
-    stack: &ExposureStack,
+    stack: &StackView<'_>,
     t: &NoiseTables,
     estimate: &Radiance,
     masks: Option<&[Image<u8>]>,
@@ -590,7 +592,7 @@ fn nnls3(rows: &[([f64; 3], f64, f64)], terms: usize) -> [f64; 3] {
 /// shrunk by the frame's own weight, and the estimate's error is accounted for instead of being
 /// mistaken for sensor noise; so the variance map is calibrated (docs/RESULTS.md: coverage).
 fn fit_loo(
-    stack: &ExposureStack,
+    stack: &StackView<'_>,
     t: &NoiseTables,
     estimate: &Radiance,
     model: NoiseModel,

@@ -22,7 +22,7 @@ use crate::fallback::Fallback;
 use crate::lut::{row, Code, RowRef};
 use crate::rows::merge_rows;
 use crate::MergeReport;
-use hdrkit_core::{CodeData, ExposureStack, Image, Radiance, Response, Weight};
+use hdrkit_core::{CodeSlice, Image, Radiance, Response, StackView, Weight};
 
 /// Parameters of [`merge_robertson`].
 #[derive(Clone, Debug, PartialEq)]
@@ -44,8 +44,8 @@ impl Default for RobertsonMergeParams {
 /// Merges `stack` through the inverse `response` (resampled to the stack's bit depth and, for a
 /// one-channel response, repeated over its channels) with Robertson's estimator. `progress`
 /// receives (rows done, rows). Channels no exposure saw usably follow [`MergeReport`]'s policy.
-pub fn merge_robertson(
-    stack: &ExposureStack,
+pub fn merge_robertson<'s>(
+    stack: impl Into<StackView<'s>>,
     response: &Response,
     params: &RobertsonMergeParams,
     progress: hdrkit_core::Progress<'_>,
@@ -55,13 +55,14 @@ pub fn merge_robertson(
 
 /// [`merge_robertson`] with optional per-frame masks (one channel, the stack's size; 0 = leave
 /// this frame out at this pixel), e.g. ghost masks from deghosting.
-pub fn merge_robertson_masked(
-    stack: &ExposureStack,
+pub fn merge_robertson_masked<'s>(
+    stack: impl Into<StackView<'s>>,
     response: &Response,
     params: &RobertsonMergeParams,
     masks: Option<&[Image<u8>]>,
     progress: hdrkit_core::Progress<'_>,
 ) -> Result<(Radiance, MergeReport)> {
+    let stack = &stack.into();
     let kernel = RobertsonKernel::new(stack, response, params.weight, masks)?;
     let (w, h, ch) = (stack.width(), stack.height(), stack.channels());
     let fallback = Fallback::new(stack, &kernel.lin);
@@ -86,7 +87,7 @@ pub fn merge_robertson_masked(
 /// `x = Σ_j w t_j f⁻¹(Z_j) / Σ_j w t_j²` of every value. Tables are built once in
 /// [`RobertsonKernel::new`]; [`RobertsonKernel::accumulate_row`] allocates nothing.
 pub struct RobertsonKernel<'a> {
-    stack: &'a ExposureStack,
+    stack: StackView<'a>,
     /// Per frame (8-bit storage only), per channel: `[w·t·f⁻¹(z), w·t²]` for every code.
     frame_u8: Vec<Vec<[[f32; 2]; 256]>>,
     /// Per channel (when any frame stores 16-bit codes): `[w·f⁻¹(z), w]`, shared by all frames.
@@ -106,12 +107,13 @@ impl<'a> RobertsonKernel<'a> {
     /// (see [`crate::clipping_mask`]). `masks` (one channel, the stack's size, one per frame;
     /// 0 = leave this frame out at this pixel) are checked here.
     pub fn new(
-        stack: &'a ExposureStack,
+        stack: impl Into<StackView<'a>>,
         response: &Response,
         weight: Weight,
         masks: Option<&'a [Image<u8>]>,
     ) -> Result<Self> {
-        check_masks(stack, masks)?;
+        let stack = stack.into();
+        check_masks(&stack, masks)?;
         response.check_increasing()?;
         let r = response
             .resample(stack.bits())?
@@ -130,7 +132,7 @@ impl<'a> RobertsonKernel<'a> {
             .iter()
             .zip(&times)
             .map(|(f, &(t, t2))| {
-                if !matches!(f.image.data(), CodeData::U8(_)) {
+                if !matches!(f.image.data(), CodeSlice::U8(_)) {
                     return vec![];
                 }
                 r.tables()
@@ -150,7 +152,7 @@ impl<'a> RobertsonKernel<'a> {
         let any_u16 = stack
             .frames()
             .iter()
-            .any(|f| matches!(f.image.data(), CodeData::U16(_)));
+            .any(|f| matches!(f.image.data(), CodeSlice::U16(_)));
         let shared_u16 = if any_u16 {
             r.tables()
                 .iter()
@@ -389,7 +391,7 @@ fn add_masked<T: Code>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use hdrkit_core::{no_progress, CodeImage, Frame};
+    use hdrkit_core::{no_progress, CodeImage, ExposureStack, Frame};
 
     fn stack_from(e: &[f64], times: &[f64], bits: u8) -> ExposureStack {
         let top = hdrkit_testkit::top_code(bits);
