@@ -4,7 +4,9 @@ run, same response. Run after `pip install ./crates/python`:
 
     python crates/python/bench/merge_overhead.py [--runs 15] [--hdrkit target/release/hdrkit]
 
-Prints both medians and the overhead in percent (issue 15's target: at most 5 %).
+The two are timed in alternating rounds (the CLI's `--repeat`, then as many Python calls), so a
+machine that speeds up or slows down during the run affects both alike. Prints both medians and
+the overhead in percent (issue 15's target: at most 5 %).
 """
 
 import argparse
@@ -24,7 +26,8 @@ REPO = Path(__file__).resolve().parents[3]
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--runs", type=int, default=15)
+    ap.add_argument("--runs", type=int, default=5, help="calls per round")
+    ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--hdrkit", default=str(REPO / "target/release/hdrkit"))
     ap.add_argument("--method", default="debevec")
     args = ap.parse_args()
@@ -41,19 +44,22 @@ def main() -> None:
                    header="code,r,g,b", comments="", fmt=["%d", "%.17g", "%.17g", "%.17g"])
         listing = tmp / "stack.txt"
         listing.write_text("".join(f"{f} {t!r}\n" for f, t in zip(files, times)))
-        out = subprocess.run(
-            [args.hdrkit, "--json", "--threads", "2", "merge", "--method", args.method, "--response",
-             str(csv), "--exposures", str(listing), "--repeat", str(args.runs), "-o", str(tmp / "m.pfm")],
-            capture_output=True, text=True, check=True)
-        rust_ms = json.loads(out.stdout)["timing_ms"]["merge"]
-    py = []
-    for _ in range(args.runs):
-        t0 = time.perf_counter()
-        hdrkit.merge(images, times, response=response, method=args.method)
-        py.append((time.perf_counter() - t0) * 1e3)
-    py_ms = statistics.median(py)
+        cli = [args.hdrkit, "--json", "--threads", "2", "merge", "--method", args.method, "--response",
+               str(csv), "--exposures", str(listing), "--repeat", str(args.runs), "-o", str(tmp / "m.pfm")]
+        rust, py = [], []
+        for _ in range(args.rounds):
+            out = subprocess.run(cli, capture_output=True, text=True, check=True)
+            rust.append(json.loads(out.stdout)["timing_ms"]["merge"])
+            calls = []
+            for _ in range(args.runs):
+                t0 = time.perf_counter()
+                hdrkit.merge(images, times, response=response, method=args.method)
+                calls.append((time.perf_counter() - t0) * 1e3)
+            py.append(statistics.median(calls))
+    rust_ms, py_ms = statistics.median(rust), statistics.median(py)
+    ratio = statistics.median(p / r for p, r in zip(py, rust))
     print(f"{len(images)} frames {images[0].shape}, {args.method}: Rust stage {rust_ms:.1f} ms, "
-          f"Python call {py_ms:.1f} ms, overhead {100 * (py_ms / rust_ms - 1):+.1f} %")
+          f"Python call {py_ms:.1f} ms, overhead {100 * (ratio - 1):+.1f} % (median of {args.rounds} rounds)")
 
 
 if __name__ == "__main__":

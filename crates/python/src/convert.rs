@@ -2,7 +2,10 @@
 //! responses (refusing wrong dtypes, shapes and layouts), and results back as arrays without a
 //! copy.
 
-use hdrkit::core::{CodeData, CodeImage, ExposureStack, Frame, Radiance, Response};
+use hdrkit::core::{
+    CodeData, CodeImage, CodeSlice, CodeView, ExposureStack, Frame, FrameView, Radiance, Response,
+    StackView,
+};
 use numpy::ndarray::{Array2, Array3};
 use numpy::{IntoPyArray, PyArray2, PyArray3, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
@@ -56,6 +59,88 @@ pub(crate) fn owned<T: numpy::Element + Copy>(
     Ok((data, shape))
 }
 
+/// A numpy image of codes, borrowed where the layout allows (C-contiguous, in the library's RGB
+/// order) and copied where it does not (BGR is swapped into RGB).
+pub(crate) struct Codes<'py> {
+    data: CodeStore<'py>,
+    shape: (usize, usize, usize),
+    bits: u8,
+    name: String,
+}
+
+enum CodeStore<'py> {
+    U8(PyReadonlyArrayDyn<'py, u8>),
+    U16(PyReadonlyArrayDyn<'py, u16>),
+    Copied(CodeData),
+}
+
+impl<'py> Codes<'py> {
+    /// Borrows (or, for BGR, copies) an image of codes: uint8, or uint16 of `bits` bits.
+    pub(crate) fn of(
+        a: &Bound<'py, PyAny>,
+        bits: Option<u8>,
+        bgr: bool,
+        what: &str,
+    ) -> PyResult<Self> {
+        fn store<'py, T: numpy::Element + Copy>(
+            arr: PyReadonlyArrayDyn<'py, T>,
+            bgr: bool,
+            what: &str,
+            borrowed: fn(PyReadonlyArrayDyn<'py, T>) -> CodeStore<'py>,
+            copied: fn(Vec<T>) -> CodeData,
+        ) -> PyResult<(CodeStore<'py>, (usize, usize, usize))> {
+            let shape = image_shape(arr.shape(), arr.is_c_contiguous(), what)?;
+            Ok(if bgr && shape.2 == 3 {
+                let (v, _) = owned(&arr, true, what)?;
+                (CodeStore::Copied(copied(v)), shape)
+            } else {
+                (borrowed(arr), shape)
+            })
+        }
+        let ((data, shape), default_bits) =
+            if let Ok(arr) = a.extract::<PyReadonlyArrayDyn<'py, u8>>() {
+                (store(arr, bgr, what, CodeStore::U8, CodeData::U8)?, 8)
+            } else if let Ok(arr) = a.extract::<PyReadonlyArrayDyn<'py, u16>>() {
+                (store(arr, bgr, what, CodeStore::U16, CodeData::U16)?, 16)
+            } else {
+                return Err(PyTypeError::new_err(format!(
+                    "{what}: expected a uint8 or uint16 numpy array, got {}",
+                    describe(a)
+                )));
+            };
+        Ok(Codes {
+            data,
+            shape,
+            bits: bits.unwrap_or(default_bits),
+            name: what.to_string(),
+        })
+    }
+
+    /// The codes as the library's borrowed image (checked: sizes, depth, every code in range).
+    pub(crate) fn view(&self) -> PyResult<CodeView<'_>> {
+        let data = match &self.data {
+            CodeStore::U8(a) => CodeSlice::U8(a.as_slice()?),
+            CodeStore::U16(a) => CodeSlice::U16(a.as_slice()?),
+            CodeStore::Copied(d) => d.as_slice(),
+        };
+        let (h, w, c) = self.shape;
+        CodeView::new(w, h, c, self.bits, data)
+            .map_err(|e| PyValueError::new_err(format!("{}: {e}", self.name)))
+    }
+
+    /// The codes as an image of their own (one copy where they were borrowed).
+    pub(crate) fn into_image(self) -> PyResult<CodeImage> {
+        let data = match self.data {
+            CodeStore::U8(a) => CodeData::U8(a.as_slice()?.to_vec()),
+            CodeStore::U16(a) => CodeData::U16(a.as_slice()?.to_vec()),
+            CodeStore::Copied(d) => d,
+        };
+        let (h, w, c) = self.shape;
+        CodeImage::new(w, h, c, self.bits, data)
+            .map_err(|e| PyValueError::new_err(format!("{}: {e}", self.name)))
+    }
+}
+
 /// A numpy image of codes (uint8, or uint16 of `bits` bits) as a [`CodeImage`].
 pub(crate) fn codes_of(
     a: &Bound<'_, PyAny>,
@@ -63,21 +148,7 @@ pub(crate) fn codes_of(
     bgr: bool,
     what: &str,
 ) -> PyResult<CodeImage> {
-    let (data, (h, w, c), default_bits) = if let Ok(arr) = a.extract::<PyReadonlyArrayDyn<'_, u8>>()
-    {
-        let (v, shape) = owned(&arr, bgr, what)?;
-        (CodeData::U8(v), shape, 8)
-    } else if let Ok(arr) = a.extract::<PyReadonlyArrayDyn<'_, u16>>() {
-        let (v, shape) = owned(&arr, bgr, what)?;
-        (CodeData::U16(v), shape, 16)
-    } else {
-        return Err(PyTypeError::new_err(format!(
-            "{what}: expected a uint8 or uint16 numpy array, got {}",
-            describe(a)
-        )));
-    };
-    CodeImage::new(w, h, c, bits.unwrap_or(default_bits), data)
-        .map_err(|e| PyValueError::new_err(format!("{what}: {e}")))
+    Codes::of(a, bits, bgr, what)?.into_image()
 }
 
 /// A numpy float32 image as [`Radiance`].
@@ -190,35 +261,80 @@ pub(crate) fn response_of(a: &Bound<'_, PyAny>, bgr: bool) -> PyResult<Response>
         .map_err(|e| PyValueError::new_err(format!("response: {e}")))
 }
 
-/// The stack of `images` (uint8/uint16 arrays) at `times`.
+/// The frames of a stack: `images` (uint8/uint16 arrays, borrowed where the layout allows) at
+/// `times`.
+pub(crate) struct Frames<'py> {
+    images: Vec<Codes<'py>>,
+    times: Vec<f64>,
+}
+
+impl<'py> Frames<'py> {
+    /// Takes `images` (any iterable of arrays) and their exposure `times`.
+    pub(crate) fn of(
+        images: &Bound<'py, PyAny>,
+        times: Vec<f64>,
+        bits: Option<u8>,
+        bgr: bool,
+    ) -> PyResult<Self> {
+        let images = images
+            .try_iter()?
+            .enumerate()
+            .map(|(i, a)| Codes::of(&a?, bits, bgr, &format!("images[{i}]")))
+            .collect::<PyResult<Vec<_>>>()?;
+        if images.len() != times.len() {
+            return Err(PyValueError::new_err(format!(
+                "{} images with {} exposure times",
+                images.len(),
+                times.len()
+            )));
+        }
+        Ok(Frames { images, times })
+    }
+
+    /// The stack, borrowing the arrays (checked as [`StackView::new`] checks).
+    pub(crate) fn view(&self) -> PyResult<StackView<'_>> {
+        let frames = self
+            .images
+            .iter()
+            .zip(&self.times)
+            .map(|(c, &time)| {
+                Ok(FrameView {
+                    image: c.view()?,
+                    time,
+                    name: &c.name,
+                })
+            })
+            .collect::<PyResult<Vec<_>>>()?;
+        StackView::new(frames).map_err(|e| PyValueError::new_err(e.to_string()))
+    }
+
+    /// The stack as one of its own (the frames copied), for stages that keep or reorder them.
+    pub(crate) fn into_stack(self) -> PyResult<ExposureStack> {
+        let frames = self
+            .images
+            .into_iter()
+            .zip(self.times)
+            .map(|(c, time)| {
+                let name = c.name.clone();
+                Ok(Frame {
+                    image: c.into_image()?,
+                    time,
+                    name,
+                })
+            })
+            .collect::<PyResult<Vec<_>>>()?;
+        ExposureStack::new(frames).map_err(|e| PyValueError::new_err(e.to_string()))
+    }
+}
+
+/// The stack of `images` (uint8/uint16 arrays) at `times`, copied into the library's frames.
 pub(crate) fn stack_of(
     images: &Bound<'_, PyAny>,
     times: Vec<f64>,
     bits: Option<u8>,
     bgr: bool,
 ) -> PyResult<ExposureStack> {
-    let images: Vec<Bound<'_, PyAny>> = images.try_iter()?.collect::<PyResult<_>>()?;
-    if images.len() != times.len() {
-        return Err(PyValueError::new_err(format!(
-            "{} images with {} exposure times",
-            images.len(),
-            times.len()
-        )));
-    }
-    let frames = images
-        .iter()
-        .zip(times)
-        .enumerate()
-        .map(|(i, (a, time))| {
-            let name = format!("images[{i}]");
-            Ok(Frame {
-                image: codes_of(a, bits, bgr, &name)?,
-                time,
-                name,
-            })
-        })
-        .collect::<PyResult<Vec<_>>>()?;
-    ExposureStack::new(frames).map_err(|e| PyValueError::new_err(e.to_string()))
+    Frames::of(images, times, bits, bgr)?.into_stack()
 }
 
 /// Whether `channel_order` asks for BGR (OpenCV's order) rather than the library's RGB.

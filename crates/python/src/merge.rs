@@ -7,7 +7,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{bgr, codes_of, radiance_array, response_of, stack_of};
+use crate::convert::{bgr, codes_of, radiance_array, response_of, Frames};
 use crate::fail;
 use crate::kwargs::{no_more, take, take_named};
 
@@ -30,7 +30,7 @@ fn merge<'py>(
     String,
 )> {
     let bgr = bgr(channel_order)?;
-    let stack = stack_of(images, times, bits, bgr)?;
+    let frames = Frames::of(images, times, bits, bgr)?;
     let opts = MergeOptions {
         method: method
             .parse()
@@ -40,26 +40,28 @@ fn merge<'py>(
     };
     no_more(options, "merge")?;
     let method = opts.resolve().map_err(fail)?;
-    // Without a response, the stack calibrates itself with the library's default method.
-    let response = match response {
-        Some(r) => response_of(r, bgr)?,
-        None => py
-            .detach(|| {
-                calibrate_with(
-                    &stack,
-                    &CalibrateOptions::default(),
-                    &hdrkit::core::no_progress,
-                )
-            })
-            .map_err(fail)?
-            .calibration()
-            .response
-            .clone(),
+    // With a response the merge reads the caller's arrays in place; without one, the stack
+    // calibrates itself with the library's default method first (on frames of its own).
+    let calibrated;
+    let (stack, response) = match response {
+        Some(r) => (frames.view()?, response_of(r, bgr)?),
+        None => {
+            calibrated = frames.into_stack()?;
+            let response = py
+                .detach(|| {
+                    calibrate_with(
+                        &calibrated,
+                        &CalibrateOptions::default(),
+                        &hdrkit::core::no_progress,
+                    )
+                })
+                .map_err(fail)?
+                .calibration()
+                .response
+                .clone();
+            (calibrated.view(), response)
+        }
     };
-    let response = response
-        .resample(stack.bits())
-        .and_then(|r| r.with_channels(stack.channels()))
-        .map_err(fail)?;
     let merged = py
         .detach(|| {
             hdrkit::merge::merge(&stack, &response, &method, None, &hdrkit::core::no_progress)
