@@ -15,6 +15,7 @@ mod merge;
 mod metrics;
 mod polar;
 mod simulate;
+mod stereo;
 mod tonemap;
 
 use pyo3::exceptions::PyException;
@@ -43,5 +44,6 @@ fn _hdrkit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     metrics::register(m)?;
     polar::register(m)?;
     simulate::register(m)?;
+    stereo::register(m)?;
     Ok(())
 }
