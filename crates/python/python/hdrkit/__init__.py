@@ -307,3 +307,6 @@ def simulate(radiance: Optional[np.ndarray] = None, **options: Any) -> Simulated
     channels, frames, times, curve, bits, full_well, read_noise, shot_noise, seed."""
     images, times, truth, response = _hdrkit.simulate(radiance, dict(options))
     return Simulated(images=images, times=times, radiance=truth, response=response)
+
+
+from . import stereo  # noqa: E402  (stereo HDR video: hdrkit.stereo.spatial, .temporal)
