@@ -188,3 +188,34 @@ def test_temporal_errors(temporal_rig):
         stereo.temporal(frames[:3] + [np.ascontiguousarray(frames[3][:, :80])] + frames[4:], times)
     with pytest.raises(ValueError, match="levels"):
         stereo.temporal(frames, times, response=np.zeros((100, 3)))
+
+
+def test_sixteen_bit_rig_with_memorial_textures(cli, shared_data, tmp_path):
+    """Real HDR textures (Debevec's memorial.hdr) on a 16-bit sRGB virtual rig: uint16 frames
+    and the 65536-level response, equal to the CLI's files in both modes. (A 12-bit rig cannot
+    be compared: `hdrkit stereo` reads `hdrkit capture`'s 12-bit PNGs as 16-bit codes and refuses
+    the rig's own 4096-level response.)"""
+    texture = shared_data / "debevec_memorial" / "memorial.hdr"
+    if not texture.is_file():
+        pytest.skip(f"SKIPPED: {texture} is absent")
+    for mode in ("spatial", "temporal"):
+        run(cli, "capture", "--virtual", "--mode", mode, "--width", W, "--height", H, "--frames", 4,
+            "--bits", 16, "--texture", texture, "--seed", 7, "--out", tmp_path / mode)
+        rig = tmp_path / mode
+        run(cli, "stereo", mode, "--left", rig / "left", "--right", rig / "right", "--response",
+            rig / "response_true.csv", "--out", tmp_path / f"{mode}_cli")
+    response = hdrkit.read_response(tmp_path / "spatial" / "response_true.csv")
+    assert response.shape == (65536, 3)
+    left, tl = camera(tmp_path / "spatial" / "left")
+    right, tr = camera(tmp_path / "spatial" / "right")
+    assert left[0].dtype == np.uint16
+    with pytest.raises(ValueError, match="12-bit range"):
+        stereo.spatial(left[0], right[0], tl[0], tr[0], response=response, bits=12)
+    for i, v in enumerate(stereo.spatial(left, right, tl, tr, response=response)):
+        assert same_file_as(tmp_path, tmp_path / "spatial_cli" / "left" / f"frame_{i:05d}.exr", v.left)
+        assert same_file_as(tmp_path, tmp_path / "spatial_cli" / "right" / f"frame_{i:05d}.exr", v.right)
+    frames, times = camera(tmp_path / "temporal" / "right")
+    response = hdrkit.read_response(tmp_path / "temporal" / "response_true.csv")
+    for h in stereo.temporal(frames, times, response=response):
+        assert same_file_as(tmp_path, tmp_path / "temporal_cli" / "right" / f"frame_{h.index:05d}.exr",
+                            h.radiance)
