@@ -12,6 +12,14 @@ client or a scheduler address is given::
 
 Every result is an :class:`Outcome`: the bracket's name, its output, ``done``, ``skipped`` or
 ``failed`` with the error's message, and the seconds it took.
+
+Frame sequences go the same way with :func:`map_frames`, one task per chunk of frames (a chunk
+reads the neighbours its stage needs, so the temporal mode's HDR frames equal a serial run's),
+one Outcome per frame::
+
+    from hdrkit.dask import map_frames
+    map_frames("temporal", "rig/left", "hdr/left", response=r, chunk_size=32)
+    map_frames("tonemap", "hdr/left", "preview/", operator="drago")
 """
 
 from __future__ import annotations
