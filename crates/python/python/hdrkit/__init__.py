@@ -48,6 +48,7 @@ __all__ = [
     "write_response",
     "Simulated",
     "simulate",
+    "polar",
 ]
 
 
@@ -237,14 +238,14 @@ class Stokes:
     aop: np.ndarray
     flags: np.ndarray
     report: dict = field(default_factory=dict)
+    dynamic_range: dict = field(default_factory=dict)
 
 
 def polar_stokes(mosaic: np.ndarray, layout: Optional[str] = None, *, bits: Optional[int] = None) -> Stokes:
     """Stokes maps, DoP and AoP of a one-channel micro-polarizer mosaic (uint8/uint16 H×W, even
     sizes), one value per 2×2 cell. ``layout``: the cell's angles as the CLI's ``--layout``
     (default: the IMX250MZR's, (0,0) = 90°, polanalyser's convention)."""
-    maps, report = _hdrkit.polar_stokes(mosaic, layout, bits)
-    return Stokes(report=json.loads(report), **maps)
+    return polar.stokes(mosaic, layout, bits=bits)
 
 
 def read_exposure_list(path: str) -> list:
@@ -307,3 +308,6 @@ def simulate(radiance: Optional[np.ndarray] = None, **options: Any) -> Simulated
     channels, frames, times, curve, bits, full_well, read_noise, shot_noise, seed."""
     images, times, truth, response = _hdrkit.simulate(radiance, dict(options))
     return Simulated(images=images, times=times, radiance=truth, response=response)
+
+
+from . import polar  # noqa: E402  (hdrkit.polar: uses the dataclasses above)
