@@ -13,6 +13,7 @@ mod io;
 mod kwargs;
 mod merge;
 mod metrics;
+mod photometric;
 mod polar;
 mod simulate;
 mod tonemap;
@@ -42,6 +43,7 @@ fn _hdrkit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     tonemap::register(m)?;
     metrics::register(m)?;
     polar::register(m)?;
+    photometric::register(m)?;
     simulate::register(m)?;
     Ok(())
 }

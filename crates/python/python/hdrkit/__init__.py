@@ -49,6 +49,7 @@ __all__ = [
     "Simulated",
     "simulate",
     "polar",
+    "photometric",
 ]
 
 
@@ -311,3 +312,4 @@ def simulate(radiance: Optional[np.ndarray] = None, **options: Any) -> Simulated
 
 
 from . import polar  # noqa: E402  (hdrkit.polar: uses the dataclasses above)
+from . import photometric  # noqa: E402
