@@ -129,6 +129,17 @@ def test_bilinear_and_colour_stokes_equal_the_cli(cli, mosaic, colour_planes, tm
     assert per_channel.s0.shape == (96, 128, 3) and per_channel.flags.shape == (96, 128, 3)
 
 
+def test_stokes_of_linearised_planes_equal_the_cli(cli, mosaic, gamma_response, tmp_path):
+    src = write_png(tmp_path / "m.png", mosaic)
+    hdrkit.write_response(tmp_path / "r.csv", gamma_response[:, None])
+    out = json.loads(run(cli, "--json", "polar", "stokes", src, "--response", tmp_path / "r.csv",
+                         "--dop", tmp_path / "dop.pfm"))
+    s = polar.stokes(mosaic, response=gamma_response[:, None])
+    assert np.array_equal(s.dop, hdrkit.read(tmp_path / "dop.pfm")[..., 0])
+    assert s.report["mean_s0"] == out["mean_s0"] and s.report["mean_s0"] < 4.0  # irradiance, not codes
+    assert s.report["clipped"] == out["clipped"]
+
+
 @pytest.mark.parametrize("demosaic", ["superpixel", "bilinear"])
 def test_split_equals_the_cli(cli, mosaic, tmp_path, demosaic):
     src = write_png(tmp_path / "m.png", mosaic)
