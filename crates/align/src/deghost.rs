@@ -37,7 +37,7 @@
 //!    ghosts, 1 elsewhere.
 
 use crate::error::{AlignError, Result};
-use hdrkit_core::{CodeData, CodeImage, ExposureStack, Image, Response, Weight};
+use hdrkit_core::{CodeSlice, CodeView, Image, Response, StackView, Weight};
 use rayon::prelude::*;
 
 /// Parameters of [`ghost_masks`]. The defaults suit 8-bit JPEG/PNG brackets; the tolerance
@@ -253,7 +253,7 @@ fn channel_models(response: &Response, p: &DeghostParams) -> Result<Vec<Channel>
 /// are both valid, divided by 1.645 (the 90th percentile of a standard normal's magnitude), at
 /// least 1. About 1 if the model explains the differences; moving objects are outliers, and as
 /// long as they cover less than about a tenth of the pixels they hardly move this percentile.
-fn noise_scale(stack: &ExposureStack, model: &[Channel], order: &[usize]) -> Vec<f64> {
+fn noise_scale(stack: &StackView<'_>, model: &[Channel], order: &[usize]) -> Vec<f64> {
     let ch = stack.channels();
     let px = stack.width() * stack.height();
     // About 40 000 pixels per pair.
@@ -377,17 +377,17 @@ fn intervals(model: &[Channel], scale: &[f64], k: f64, face_value: bool) -> Inte
 /// The frame with the highest mean hat weight over all its samples (the best exposed on
 /// average, as pfstools picks its per-pixel reference); ties go to the frame nearest the middle
 /// exposure.
-fn best_exposed(stack: &ExposureStack) -> usize {
+fn best_exposed(stack: &StackView<'_>) -> usize {
     let table: Vec<f64> = Weight::Hat.table(stack.levels());
     let score: Vec<f64> = stack
         .frames()
         .par_iter()
         .map(|f| match f.image.data() {
-            CodeData::U8(v) => v.iter().map(|&z| table[usize::from(z)]).sum(),
-            CodeData::U16(v) => v.iter().map(|&z| table[usize::from(z)]).sum(),
+            CodeSlice::U8(v) => v.iter().map(|&z| table[usize::from(z)]).sum(),
+            CodeSlice::U16(v) => v.iter().map(|&z| table[usize::from(z)]).sum(),
         })
         .collect();
-    let middle = crate::mtb::middle_exposure(stack);
+    let middle = crate::mtb::middle_exposure(&stack.times());
     let rank = ranks(stack);
     (0..stack.len())
         .max_by(|&a, &b| {
@@ -401,7 +401,7 @@ fn best_exposed(stack: &ExposureStack) -> usize {
 }
 
 /// Rank of every frame by increasing exposure time.
-fn ranks(stack: &ExposureStack) -> Vec<usize> {
+fn ranks(stack: &StackView<'_>) -> Vec<usize> {
     let t = stack.times();
     let mut order: Vec<usize> = (0..stack.len()).collect();
     order.sort_by(|&a, &b| t[a].total_cmp(&t[b]));
@@ -413,7 +413,7 @@ fn ranks(stack: &ExposureStack) -> Vec<usize> {
 }
 
 /// The reference first, then the others by distance in exposure rank, the shorter first on ties.
-fn visit_order(stack: &ExposureStack, reference: usize) -> Vec<usize> {
+fn visit_order(stack: &StackView<'_>, reference: usize) -> Vec<usize> {
     let rank = ranks(stack);
     let mut order: Vec<usize> = (0..stack.len()).collect();
     order.sort_by_key(|&i| {
@@ -427,11 +427,12 @@ fn visit_order(stack: &ExposureStack, reference: usize) -> Vec<usize> {
 /// the method). `response` is resampled to the stack's depth; a one-channel response serves every
 /// channel. The frames must be aligned already ([`crate::align`]); code 0 shifted in at the
 /// borders is a clipped-low sample like any other.
-pub fn ghost_masks(
-    stack: &ExposureStack,
+pub fn ghost_masks<'s>(
+    stack: impl Into<StackView<'s>>,
     response: &Response,
     params: &DeghostParams,
 ) -> Result<GhostMasks> {
+    let stack = &stack.into();
     params.validate()?;
     let ch = stack.channels();
     if response.channels() != 1 && response.channels() != ch {
@@ -574,7 +575,7 @@ pub fn ghost_masks(
 
 /// The intervals of row `y` of `img` (ln radiance, `ln t` subtracted), channel-interleaved.
 fn row_intervals(
-    img: &CodeImage,
+    img: &CodeView<'_>,
     y: usize,
     ln_t: f32,
     (tlo, thi): (&[Vec<f32>], &[Vec<f32>]),
@@ -584,8 +585,8 @@ fn row_intervals(
     let n = img.width() * img.channels();
     let r = y * n..(y + 1) * n;
     match img.data() {
-        CodeData::U8(v) => fill(&v[r], img.channels(), ln_t, (tlo, thi), lo, hi),
-        CodeData::U16(v) => fill(&v[r], img.channels(), ln_t, (tlo, thi), lo, hi),
+        CodeSlice::U8(v) => fill(&v[r], img.channels(), ln_t, (tlo, thi), lo, hi),
+        CodeSlice::U16(v) => fill(&v[r], img.channels(), ln_t, (tlo, thi), lo, hi),
     }
 }
 

@@ -144,16 +144,15 @@ pub fn mtb_reference(stack: &ExposureStack, params: &MtbParams) -> Result<usize>
             "reference frame {r} does not exist: the stack has {} frames",
             stack.len()
         ))),
-        None => Ok(middle_exposure(stack)),
+        None => Ok(middle_exposure(&stack.times())),
     }
 }
 
-/// Index of the frame at position `n/2` when the frames are sorted by increasing time.
-pub(crate) fn middle_exposure(stack: &ExposureStack) -> usize {
-    let mut order: Vec<usize> = (0..stack.len()).collect();
-    let t = stack.times();
+/// Index of the frame at position `n/2` when the frames are sorted by increasing time `t`.
+pub(crate) fn middle_exposure(t: &[f64]) -> usize {
+    let mut order: Vec<usize> = (0..t.len()).collect();
     order.sort_by(|&a, &b| t[a].total_cmp(&t[b]));
-    order[stack.len() / 2]
+    order[t.len() / 2]
 }
 
 /// The grey pyramid of one image, finest level first, down to the level searched exhaustively.
