@@ -47,7 +47,17 @@ fn calibrate<'py>(
 }
 
 fn calibrate_options(method: &str, kw: &Bound<'_, PyDict>) -> PyResult<CalibrateOptions> {
-    let o = CalibrateOptions {
+    let o = take_calibrate_options(method, kw)?;
+    no_more(kw, "calibrate")?;
+    Ok(o)
+}
+
+/// The calibration keywords taken out of `kw`, leaving the rest (for callers that take more).
+pub(crate) fn take_calibrate_options(
+    method: &str,
+    kw: &Bound<'_, PyDict>,
+) -> PyResult<CalibrateOptions> {
+    Ok(CalibrateOptions {
         method: method
             .parse()
             .map_err(|e| PyValueError::new_err(format!("method: {e}")))?,
@@ -65,9 +75,7 @@ fn calibrate_options(method: &str, kw: &Bound<'_, PyDict>) -> PyResult<Calibrate
         refine_ratios: take(kw, "refine_ratios")?.unwrap_or(false),
         max_iter: take(kw, "max_iter")?,
         opencv_robertson: take(kw, "opencv_robertson")?.unwrap_or(false),
-    };
-    no_more(kw, "calibrate")?;
-    Ok(o)
+    })
 }
 
 /// Adds this module's functions to the native module.

@@ -7,8 +7,10 @@
 //! and result objects. Reports cross as JSON text of the library's serde reports.
 #![forbid(unsafe_code)]
 
+mod align;
 mod calibrate;
 mod convert;
+mod evaluate;
 mod io;
 mod kwargs;
 mod merge;
@@ -43,5 +45,7 @@ fn _hdrkit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     metrics::register(m)?;
     polar::register(m)?;
     simulate::register(m)?;
+    align::register(m)?;
+    evaluate::register(m)?;
     Ok(())
 }

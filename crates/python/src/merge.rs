@@ -38,6 +38,7 @@ fn merge<'py>(
         weight: take_named(options, "weight")?,
         shared_weight: take(options, "shared_weight")?.unwrap_or(false),
     };
+    let masks = crate::align::MergeMasks::take(py, options)?;
     no_more(options, "merge")?;
     let method = opts.resolve().map_err(fail)?;
     // Without a response, the stack calibrates itself with the library's default method.
@@ -60,9 +61,11 @@ fn merge<'py>(
         .resample(stack.bits())
         .and_then(|r| r.with_channels(stack.channels()))
         .map_err(fail)?;
+    let masks = masks.resolve(py, &stack, &response)?;
     let merged = py
         .detach(|| {
-            hdrkit::merge::merge(&stack, &response, &method, None, &hdrkit::core::no_progress)
+            let mask = masks.as_deref();
+            hdrkit::merge::merge(&stack, &response, &method, mask, &hdrkit::core::no_progress)
         })
         .map_err(fail)?;
     let report = serde_json::to_string(&merged.report).map_err(fail)?;

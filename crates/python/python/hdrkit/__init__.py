@@ -147,7 +147,9 @@ def merge(
     stack with the library's default method first. ``method``: noise-optimal (the default:
     weights from the noise model fitted to the stack, with the uncertainty map), debevec or
     robertson. Options: weight (hat, triangle, robertson, gaussian[:σ]; debevec and robertson
-    only), shared_weight (debevec only).
+    only), shared_weight (debevec only), deghost (True: leave moving objects out with the
+    library's default ghost masks, as ``hdrkit merge --deghost``) or masks (one H×W uint8 mask
+    per frame, 0 = leave that sample out, e.g. :func:`deghost`'s).
     """
     if isinstance(response, Calibration):
         response = response.response
@@ -307,3 +309,10 @@ def simulate(radiance: Optional[np.ndarray] = None, **options: Any) -> Simulated
     channels, frames, times, curve, bits, full_well, read_noise, shot_noise, seed."""
     images, times, truth, response = _hdrkit.simulate(radiance, dict(options))
     return Simulated(images=images, times=times, radiance=truth, response=response)
+
+
+# Alignment and deghosting; stack checks and the comparison metrics (PU21, ColorVideoVDP).
+from ._align import *  # noqa: E402,F401,F403
+from ._evaluate import *  # noqa: E402,F401,F403
+
+__all__ += _align.__all__ + _evaluate.__all__  # noqa: F405

@@ -33,3 +33,21 @@ def write_response(path: str, response: np.ndarray, channel_order: str = ...) ->
 def simulate(
     radiance: Optional[np.ndarray], options: dict[str, Any],
 ) -> Tuple[list[np.ndarray], list[float], np.ndarray, np.ndarray]: ...
+
+# Alignment, deghosting, stack checks and the comparison protocol (_align.py, _evaluate.py).
+def align(
+    images: Sequence[np.ndarray], times: Sequence[float], bits: Optional[int], channel_order: str,
+    options: dict[str, Any],
+) -> Tuple[list[np.ndarray], list[Tuple[int, int]], int, Tuple[int, int]]: ...
+def deghost(
+    images: Sequence[np.ndarray], times: Sequence[float], response: np.ndarray, bits: Optional[int],
+    channel_order: str, options: dict[str, Any],
+) -> Tuple[list[np.ndarray], int, list[int], list[int], list[float]]: ...
+def check_stack(
+    images: Sequence[np.ndarray], times: Sequence[float], response: Optional[np.ndarray],
+    bits: Optional[int], channel_order: str, options: dict[str, Any],
+) -> Tuple[list[Tuple[int, str, float, float, float, int]], str, str]: ...
+def compare(
+    reference: np.ndarray, test: np.ndarray, metrics: list[str], channel_order: str,
+    options: dict[str, Any],
+) -> str: ...
