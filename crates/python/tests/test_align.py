@@ -210,6 +210,16 @@ def test_deghost_and_masks_errors(moving):
     with pytest.raises(TypeError, match="float64"):
         hdrkit.deghost(images, times, response.astype(np.float32))
     ones = [np.ones((96, 128), np.uint8)] * 5
+    # BGR in: the same masks, the noise scales in BGR order.
+    rgb = hdrkit.deghost(images, times, response, fit_noise=True)
+    bgr = hdrkit.deghost([np.ascontiguousarray(i[..., ::-1]) for i in images], times,
+                         np.ascontiguousarray(response[:, ::-1]), channel_order="bgr")
+    assert all(np.array_equal(a, b) for a, b in zip(rgb.masks, bgr.masks))
+    assert bgr.noise_scale == rgb.noise_scale[::-1] and bgr.reference == rgb.reference
+    # Options reach the library: a wider tolerance leaves less out, another reference wins.
+    wide = hdrkit.deghost(images, times, response, k=30.0)
+    assert sum(wide.rejected_pixels) < sum(rgb.rejected_pixels)
+    assert hdrkit.deghost(images, times, response, reference=0).reference == 0
     with pytest.raises(ValueError, match="exclude each other"):
         hdrkit.merge(images, times, response, deghost=True, masks=ones)
     with pytest.raises(TypeError, match=r"masks\[0\]: expected a uint8"):
@@ -240,6 +250,8 @@ def small_stack(tmp_path_factory):
     (["--response", "response.csv", "--merge", "debevec", "--weight", "triangle"],
      {"response": True, "merge": "debevec", "weight": "triangle"}),
     (["--calibration", "debevec"], {"calibration": "debevec"}),
+    (["--calibration", "debevec", "--merge", "debevec", "--weight", "gaussian", "--samples", "100"],
+     {"calibration": "debevec", "merge": "debevec", "weight": "gaussian", "samples": 100}),
     (["--calibration", "robertson", "--merge", "robertson", "--max-iter", "5"],
      {"calibration": "robertson", "merge": "robertson", "max_iter": 5}),
     ([], {}),

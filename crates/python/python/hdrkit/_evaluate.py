@@ -24,8 +24,9 @@ __all__ = ["CheckStack", "check_stack", "compare", "Pu21", "pu21", "cvvdp"]
 @dataclass(frozen=True)
 class CheckStack:
     """What ``hdrkit check-stack --json`` reports: the merge and calibration under test
-    (``"given"`` with a response), one dict per held-out frame (frame, name, time, psnr_db,
-    mean_abs_code_error, values: the well-exposed values compared) and the means over frames."""
+    (``"given"`` with a response), one dict per held-out frame (frame, name — ``images[i]`` —,
+    time, psnr_db, mean_abs_code_error, values: the well-exposed values compared) and the means
+    over frames."""
 
     merge: str
     calibration: str
