@@ -149,7 +149,9 @@ def merge(
     stack with the library's default method first. ``method``: noise-optimal (the default:
     weights from the noise model fitted to the stack, with the uncertainty map), debevec or
     robertson. Options: weight (hat, triangle, robertson, gaussian[:σ]; debevec and robertson
-    only), shared_weight (debevec only).
+    only), shared_weight (debevec only), deghost (True: leave moving objects out with the
+    library's default ghost masks, as ``hdrkit merge --deghost``) or masks (one H×W uint8 mask
+    per frame, 0 = leave that sample out, e.g. :func:`deghost`'s).
     """
     if isinstance(response, Calibration):
         response = response.response
@@ -314,3 +316,8 @@ def simulate(radiance: Optional[np.ndarray] = None, **options: Any) -> Simulated
 from . import stereo  # noqa: E402  (stereo HDR video: hdrkit.stereo.spatial, .temporal)
 from . import polar  # noqa: E402  (hdrkit.polar: uses the dataclasses above)
 from . import photometric  # noqa: E402
+# Alignment and deghosting; stack checks and the comparison metrics (PU21, ColorVideoVDP).
+from ._align import *  # noqa: E402,F401,F403
+from ._evaluate import *  # noqa: E402,F401,F403
+
+__all__ += _align.__all__ + _evaluate.__all__  # noqa: F405
