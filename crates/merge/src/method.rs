@@ -158,13 +158,38 @@ impl Merged {
     /// The relative standard error `σ/x` per value (noise-optimal only): +∞ where the estimate is
     /// not positive or no exposure was usable.
     pub fn relative_error(&self) -> Option<Radiance> {
-        let var = self.variance.as_ref()?;
-        let mut rel = var.clone();
-        for (r, &x) in rel.data_mut().iter_mut().zip(self.radiance.data()) {
-            *r = if x > 0.0 { r.sqrt() / x } else { f32::INFINITY };
-        }
+        let mut rel = self.variance.clone()?;
+        to_relative(rel.data_mut(), self.radiance.data());
         Some(rel)
     }
+
+    /// The radiance map and the uncertainty as `kind`, the variance converted in place (no
+    /// second map allocated): what a caller keeps when it needs nothing else of the merge.
+    pub fn into_maps(self, kind: UncertaintyKind) -> (Radiance, Option<Radiance>) {
+        let Merged {
+            radiance,
+            mut variance,
+            ..
+        } = self;
+        if let (UncertaintyKind::Relative, Some(v)) = (kind, variance.as_mut()) {
+            to_relative(v.data_mut(), radiance.data());
+        }
+        (radiance, variance)
+    }
+}
+
+/// Variances `var` of the estimates `x` turned into relative errors `σ/x` in place (+∞ where
+/// `x` is not positive), in parallel.
+fn to_relative(var: &mut [f32], x: &[f32]) {
+    use rayon::prelude::*;
+    const CHUNK: usize = 1 << 14;
+    var.par_chunks_mut(CHUNK)
+        .zip(x.par_chunks(CHUNK))
+        .for_each(|(var, x)| {
+            for (r, &x) in var.iter_mut().zip(x) {
+                *r = if x > 0.0 { r.sqrt() / x } else { f32::INFINITY };
+            }
+        });
 }
 
 /// Merges `stack` through `response` with `method`; `masks` as for
@@ -249,6 +274,37 @@ mod tests {
         for &k in MergeKind::ALL {
             assert_eq!(k.to_string().parse::<MergeKind>(), Ok(k));
         }
+    }
+
+    #[test]
+    fn maps_taken_in_place_equal_the_uncertainty_computed_beside_them() {
+        let radiance = Radiance::from_vec(2, 2, 1, vec![2.0, 0.0, -1.0, 0.5]).unwrap();
+        let variance = Radiance::from_vec(2, 2, 1, vec![1.0, 4.0, 1.0, f32::INFINITY]).unwrap();
+        let merged = Merged {
+            radiance,
+            report: MergeReport::default(),
+            variance: Some(variance),
+            noise_model: None,
+        };
+        let rel = merged.uncertainty(UncertaintyKind::Relative).unwrap();
+        assert_eq!(
+            rel.data(),
+            &[0.5, f32::INFINITY, f32::INFINITY, f32::INFINITY]
+        );
+        let var = merged.uncertainty(UncertaintyKind::Variance).unwrap();
+        let (x, taken) = merged.clone().into_maps(UncertaintyKind::Relative);
+        assert_eq!(
+            (x.data(), taken.unwrap().data()),
+            (merged.radiance.data(), rel.data())
+        );
+        assert_eq!(
+            merged
+                .into_maps(UncertaintyKind::Variance)
+                .1
+                .unwrap()
+                .data(),
+            var.data()
+        );
     }
 
     #[test]

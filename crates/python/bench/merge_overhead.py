@@ -2,24 +2,30 @@
 timed inside the Rust CLI (`hdrkit --json merge --repeat N`, the stage alone), same machine, same
 run, same response. Run after `pip install ./crates/python`:
 
-    python crates/python/bench/merge_overhead.py [--runs 15] [--hdrkit target/release/hdrkit]
+    python crates/python/bench/merge_overhead.py [--method noise-optimal] [--rounds 15] [--runs 5]
 
 The two are timed in alternating rounds (the CLI's `--repeat`, then as many Python calls), so a
 machine that speeds up or slows down during the run affects both alike. Prints both medians and
 the overhead in percent (issue 15's target: at most 5 %).
 """
 
-import argparse
-import json
-import statistics
-import subprocess
-import tempfile
-import time
-from pathlib import Path
+import os
 
-import numpy as np
+# numpy's OpenBLAS threads wake and spin on the same two cores as the library's threads; one BLAS
+# thread keeps them out of a comparison that is about the binding (numpy is not used in the loop).
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-import hdrkit
+import argparse  # noqa: E402
+import json  # noqa: E402
+import statistics  # noqa: E402
+import subprocess  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+import hdrkit  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[3]
 
@@ -29,7 +35,7 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=5, help="calls per round")
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--hdrkit", default=str(REPO / "target/release/hdrkit"))
-    ap.add_argument("--method", default="debevec")
+    ap.add_argument("--method", default="noise-optimal")
     args = ap.parse_args()
     d = REPO.parent / "shared/data/opencv_hdr_testdata/exposures"
     rows = [l.split() for l in (d / "list.txt").read_text().splitlines() if l.strip()]
@@ -59,7 +65,8 @@ def main() -> None:
     rust_ms, py_ms = statistics.median(rust), statistics.median(py)
     ratio = statistics.median(p / r for p, r in zip(py, rust))
     print(f"{len(images)} frames {images[0].shape}, {args.method}: Rust stage {rust_ms:.1f} ms, "
-          f"Python call {py_ms:.1f} ms, overhead {100 * (ratio - 1):+.1f} % (median of {args.rounds} rounds)")
+          f"Python call {py_ms:.1f} ms, overhead {100 * (ratio - 1):+.1f} % (median of {args.rounds} rounds; "
+          f"per round: Rust {[round(r, 1) for r in rust]}, Python {[round(p, 1) for p in py]})")
 
 
 if __name__ == "__main__":

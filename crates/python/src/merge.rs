@@ -71,9 +71,9 @@ fn merge<'py>(
         })
         .map_err(fail)?;
     let report = serde_json::to_string(&merged.report).map_err(fail)?;
-    let uncertainty = merged.uncertainty(UncertaintyKind::Relative);
+    let (radiance, uncertainty) = merged.into_maps(UncertaintyKind::Relative);
     Ok((
-        radiance_array(py, merged.radiance, bgr)?,
+        radiance_array(py, radiance, bgr)?,
         uncertainty
             .map(|u| radiance_array(py, u, bgr))
             .transpose()?,
