@@ -218,17 +218,16 @@ pub(crate) fn ssim_plane(
         }
         (ss, sc)
     };
-    let (ss, sc) = if want_map {
+    // Rows in parallel, their sums added in row order: the same bits on every run and thread count.
+    let rows: Vec<(f64, f64)> = if want_map {
         map.par_chunks_mut(vw)
             .enumerate()
             .map(|(y, o)| row_sums(y, Some(o)))
-            .reduce(|| (0.0, 0.0), |p, q| (p.0 + q.0, p.1 + q.1))
+            .collect()
     } else {
-        (0..vh)
-            .into_par_iter()
-            .map(|y| row_sums(y, None))
-            .reduce(|| (0.0, 0.0), |p, q| (p.0 + q.0, p.1 + q.1))
+        (0..vh).into_par_iter().map(|y| row_sums(y, None)).collect()
     };
+    let (ss, sc) = rows.iter().fold((0.0, 0.0), |p, q| (p.0 + q.0, p.1 + q.1));
     let nv = (vw * vh) as f64;
     Ok(PlaneSsim {
         ssim_mean: ss / nv,
@@ -274,6 +273,40 @@ mod tests {
                 0.5 + 0.3 * (0.21 * x).sin() * (0.17 * y).cos()
             })
             .collect()
+    }
+
+    #[test]
+    fn the_score_has_the_same_bits_on_any_thread_count() {
+        let (w, h) = (480, 360);
+        let mut seed = 12345u64;
+        let noise: Vec<f32> = (0..w * h)
+            .map(|_| {
+                seed = seed
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                (seed >> 40) as f32 / (1u64 << 24) as f32
+            })
+            .collect();
+        let a = Radiance::from_vec(w, h, 1, noise).unwrap();
+        let b = a.map(|&v| 0.8 * v + 0.1 * (v * 97.0).sin());
+        let on = |threads| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| ssim(&a, &b, &SsimParams::default()).unwrap().mean)
+        };
+        let one = on(1);
+        assert!(one < 1.0);
+        // Work stealing splits the rows differently from run to run: repeat to catch it.
+        for run in 0..40 {
+            let threads = 2 + run % 4;
+            assert_eq!(
+                on(threads).to_bits(),
+                one.to_bits(),
+                "{threads} threads, run {run}"
+            );
+        }
     }
 
     #[test]
