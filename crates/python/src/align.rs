@@ -3,12 +3,12 @@
 use hdrkit::align::{DeghostParams, MtbParams, Pyramid, Threshold};
 use hdrkit::core::{Image, Response, StackView};
 use numpy::ndarray::Array2;
-use numpy::{IntoPyArray, PyArray2, PyReadonlyArrayDyn, PyUntypedArrayMethods};
-use pyo3::exceptions::{PyTypeError, PyValueError};
+use numpy::{IntoPyArray, PyArray2};
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{bgr, codes_array, describe, response_of, stack_of, Frames};
+use crate::convert::{bgr, codes_array, plane_of, response_of, stack_of, Frames};
 use crate::fail;
 use crate::kwargs::{no_more, take};
 
@@ -164,7 +164,7 @@ impl MergeMasks {
                 let masks = m
                     .try_iter()?
                     .enumerate()
-                    .map(|(i, a)| mask_of(&a?, &format!("masks[{i}]")))
+                    .map(|(i, a)| plane_of::<u8>(&a?, &format!("masks[{i}]"), "mask"))
                     .collect::<PyResult<Vec<_>>>()?;
                 Ok(MergeMasks::Given(masks))
             }
@@ -190,32 +190,6 @@ impl MergeMasks {
             ),
         })
     }
-}
-
-/// An H×W (or H×W×1) uint8 array as a one-channel mask.
-fn mask_of(a: &Bound<'_, PyAny>, what: &str) -> PyResult<Image<u8>> {
-    let arr = a.extract::<PyReadonlyArrayDyn<'_, u8>>().map_err(|_| {
-        PyTypeError::new_err(format!(
-            "{what}: expected a uint8 numpy array, got {}",
-            describe(a)
-        ))
-    })?;
-    let (h, w) = match *arr.shape() {
-        [h, w] | [h, w, 1] => (h, w),
-        _ => {
-            return Err(PyValueError::new_err(format!(
-                "{what}: expected an H×W mask, got shape {:?}",
-                arr.shape()
-            )))
-        }
-    };
-    if !arr.is_c_contiguous() {
-        return Err(PyValueError::new_err(format!(
-            "{what}: the array is not C-contiguous (pass numpy.ascontiguousarray(a))"
-        )));
-    }
-    Image::from_vec(w, h, 1, arr.as_slice()?.to_vec())
-        .map_err(|e| PyValueError::new_err(format!("{what}: {e}")))
 }
 
 /// Adds this module's functions to the native module.

@@ -3,8 +3,8 @@
 //! copy.
 
 use hdrkit::core::{
-    CodeData, CodeImage, CodeSlice, CodeView, ExposureStack, Frame, FrameView, Radiance, Response,
-    StackView,
+    CodeData, CodeImage, CodeSlice, CodeView, ExposureStack, Frame, FrameView, Image, Radiance,
+    Response, StackView,
 };
 use numpy::ndarray::{Array2, Array3};
 use numpy::{IntoPyArray, PyArray2, PyArray3, PyReadonlyArrayDyn, PyUntypedArrayMethods};
@@ -374,4 +374,36 @@ pub(crate) fn plane_array(py: Python<'_>, r: Radiance) -> PyResult<Bound<'_, PyA
     let (h, w) = (r.height(), r.width());
     let a = Array2::from_shape_vec((h, w), r.into_vec()).map_err(fail)?;
     Ok(a.into_pyarray(py).into_any())
+}
+
+/// One H×W (or H×W×1) array of `T` as a one-channel image: argument `what`, one `kind` of
+/// plane (a mask, a map) in messages.
+pub(crate) fn plane_of<T: numpy::Element + Copy>(
+    a: &Bound<'_, PyAny>,
+    what: &str,
+    kind: &str,
+) -> PyResult<Image<T>> {
+    let arr = a.extract::<PyReadonlyArrayDyn<'_, T>>().map_err(|_| {
+        PyTypeError::new_err(format!(
+            "{what}: expected a {} numpy array, got {}",
+            numpy::dtype::<T>(a.py()),
+            describe(a)
+        ))
+    })?;
+    let (h, w) = match *arr.shape() {
+        [h, w] | [h, w, 1] => (h, w),
+        _ => {
+            return Err(PyValueError::new_err(format!(
+                "{what}: expected one H×W {kind}, got shape {:?}",
+                arr.shape()
+            )))
+        }
+    };
+    if !arr.is_c_contiguous() {
+        return Err(PyValueError::new_err(format!(
+            "{what}: the array is not C-contiguous (pass numpy.ascontiguousarray(a))"
+        )));
+    }
+    Image::from_vec(w, h, 1, arr.as_slice()?.to_vec())
+        .map_err(|e| PyValueError::new_err(format!("{what}: {e}")))
 }

@@ -9,7 +9,9 @@ use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyDictMethods, PyList, PyTuple};
 
-use crate::convert::{bgr, codes_of, describe, plane_array, radiance_array, response_of, swap_rb};
+use crate::convert::{
+    bgr, codes_of, describe, plane_array, plane_of, radiance_array, response_of, swap_rb,
+};
 use crate::fail;
 use crate::kwargs::{no_more, take, take_named};
 
@@ -313,32 +315,6 @@ fn polar_hdr<'py>(
     Ok((out, report))
 }
 
-/// One H×W float32 map (`what`) as a one-channel image.
-fn plane_of(a: &Bound<'_, PyAny>, what: &str) -> PyResult<Image<f32>> {
-    let arr = a.extract::<PyReadonlyArrayDyn<'_, f32>>().map_err(|_| {
-        PyTypeError::new_err(format!(
-            "{what}: expected a float32 numpy array, got {}",
-            describe(a)
-        ))
-    })?;
-    let (h, w) = match *arr.shape() {
-        [h, w] | [h, w, 1] => (h, w),
-        _ => {
-            return Err(PyValueError::new_err(format!(
-                "{what}: expected one H×W map, got shape {:?}",
-                arr.shape()
-            )))
-        }
-    };
-    if !arr.is_c_contiguous() {
-        return Err(PyValueError::new_err(format!(
-            "{what}: the array is not C-contiguous (pass numpy.ascontiguousarray(a))"
-        )));
-    }
-    Image::from_vec(w, h, 1, arr.as_slice()?.to_vec())
-        .map_err(|e| PyValueError::new_err(format!("{what}: {e}")))
-}
-
 /// The flags of an H×W map (uint8, the Stokes maps' or a reconstruction's).
 fn flags_of(a: &Bound<'_, PyAny>) -> PyResult<Vec<u8>> {
     let arr = a.extract::<PyReadonlyArrayDyn<'_, u8>>().map_err(|_| {
@@ -378,7 +354,7 @@ fn dop_picture<'py>(
     flags: &Bound<'py, PyAny>,
     options: &Bound<'py, PyDict>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let dop = plane_of(dop, "dop")?;
+    let dop = plane_of::<f32>(dop, "dop", "map")?;
     let flags = flags_of(flags)?;
     let d = hdrkit::viz::DopPictureOptions::default();
     let o = hdrkit::viz::DopPictureOptions {
@@ -405,8 +381,8 @@ fn aop_picture<'py>(
     flags: &Bound<'py, PyAny>,
     options: &Bound<'py, PyDict>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let aop = plane_of(aop, "aop")?;
-    let dop = plane_of(dop, "dop")?;
+    let aop = plane_of::<f32>(aop, "aop", "map")?;
+    let dop = plane_of::<f32>(dop, "dop", "map")?;
     let flags = flags_of(flags)?;
     let d = hdrkit::viz::AopPictureOptions::default();
     let weight = match take::<String>(options, "weight")? {

@@ -224,7 +224,7 @@ def test_deghost_and_masks_errors(moving):
         hdrkit.merge(images, times, response, deghost=True, masks=ones)
     with pytest.raises(TypeError, match=r"masks\[0\]: expected a uint8"):
         hdrkit.merge(images, times, response, masks=[m.astype(bool) for m in ones])
-    with pytest.raises(ValueError, match=r"masks\[0\]: expected an H×W mask"):
+    with pytest.raises(ValueError, match=r"masks\[0\]: expected one H×W mask"):
         hdrkit.merge(images, times, response, masks=[np.ones((96, 128, 3), np.uint8)] * 5)
     with pytest.raises(hdrkit.HdrkitError, match="4 masks for 5 frames"):
         hdrkit.merge(images, times, response, masks=ones[:4])
