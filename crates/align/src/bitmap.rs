@@ -56,6 +56,11 @@ pub enum Pyramid {
     Decimate,
 }
 
+hdrkit_core::named_enum!(Pyramid, "pyramid", {
+    Average => "average",
+    Decimate => "decimate",
+});
+
 impl Grey {
     /// The next pyramid level, `⌊w/2⌋ × ⌊h/2⌋`.
     pub fn half(&self, how: Pyramid) -> Grey {

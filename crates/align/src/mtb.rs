@@ -78,6 +78,11 @@ pub enum Threshold {
     Adaptive,
 }
 
+hdrkit_core::named_enum!(Threshold, "threshold", {
+    Median => "median",
+    Adaptive => "adaptive",
+});
+
 impl Default for MtbParams {
     fn default() -> Self {
         MtbParams {

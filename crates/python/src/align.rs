@@ -1,6 +1,6 @@
 //! Alignment (Ward's median threshold bitmaps) and ghost masks, and the masks a merge takes.
 
-use hdrkit::align::{DeghostParams, MtbParams, Pyramid, Threshold};
+use hdrkit::align::{DeghostParams, MtbParams};
 use hdrkit::core::{Image, Response, StackView};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2};
@@ -10,7 +10,7 @@ use pyo3::types::PyDict;
 
 use crate::convert::{bgr, codes_array, plane_of, response_of, stack_of, Frames};
 use crate::fail;
-use crate::kwargs::{no_more, take};
+use crate::kwargs::{no_more, take, take_named};
 
 /// MTB alignment: (aligned images in the caller's channel order, the shift (dx, dy) of every
 /// frame, the reference frame, the crop's top-left corner (x, y) in the reference's pixels).
@@ -38,27 +38,9 @@ fn align<'py>(
         exclude_range: take(options, "exclude_range")?.unwrap_or(d.exclude_range),
         reference: take(options, "reference")?.or(d.reference),
         crop: take(options, "crop")?.unwrap_or(d.crop),
-        pyramid: match take::<String>(options, "pyramid")?.as_deref() {
-            None => d.pyramid,
-            Some("average") => Pyramid::Average,
-            Some("decimate") => Pyramid::Decimate,
-            Some(s) => {
-                return Err(PyValueError::new_err(format!(
-                    "pyramid: {s:?} is neither \"average\" nor \"decimate\""
-                )))
-            }
-        },
+        pyramid: take_named(options, "pyramid")?.unwrap_or(d.pyramid),
         chain: take(options, "chain")?.unwrap_or(d.chain),
-        threshold: match take::<String>(options, "threshold")?.as_deref() {
-            None => d.threshold,
-            Some("adaptive") => Threshold::Adaptive,
-            Some("median") => Threshold::Median,
-            Some(s) => {
-                return Err(PyValueError::new_err(format!(
-                    "threshold: {s:?} is neither \"adaptive\" nor \"median\""
-                )))
-            }
-        },
+        threshold: take_named(options, "threshold")?.unwrap_or(d.threshold),
     };
     no_more(options, "align")?;
     let aligned = py

@@ -195,7 +195,7 @@ def test_bad_inputs_and_options_are_clear_exceptions(mosaic):
         polar.dop_picture(s.dop, s.flags.astype(np.int32))
     with pytest.raises(hdrkit.HdrkitError, match="flags"):
         polar.dop_picture(s.dop, s.flags[:10].copy())
-    with pytest.raises(ValueError, match="weight: .* is not value, saturation or none"):
+    with pytest.raises(ValueError, match=r"weight: unknown AoP weight .* \(value, saturation, none\)"):
         polar.aop_picture(s.aop, s.dop, s.flags, weight="hue")
     with pytest.raises(hdrkit.HdrkitError, match="outside \\[0, 1\\)"):
         polar.dr_table([1.5])

@@ -51,6 +51,12 @@ pub enum AopWeight {
     None,
 }
 
+hdrkit_core::named_enum!(AopWeight, "AoP weight", {
+    Value => "value",
+    Saturation => "saturation",
+    None => "none",
+});
+
 /// Options of [`aop_picture`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct AopPictureOptions {
