@@ -50,7 +50,7 @@ pub use range::{
     unit_gain_bits, unit_range_map, unit_range_report, ExpectedGain, RangeReport,
     MAX_DOP_FOR_RANGE, TABLE_I_BITS, TABLE_I_DOPS,
 };
-pub use shot::{single_shot_hdr, Demosaic, Shot, ShotHdr};
+pub use shot::{single_shot_hdr, Demosaic, Shot, ShotHdr, ShotStokesOptions};
 pub use simulate::{mosaic_from_angles, ramp_fields, render_angles, render_mosaic, PolarizedLight};
 pub use stokes::{
     stokes, stokes_codes, stokes_mosaic, stokes_mosaic_into, StokesMaps, StokesParams,

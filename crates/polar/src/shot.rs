@@ -3,8 +3,9 @@
 
 use crate::{
     codes_to_radiance, demosaic_angle_bayer, demosaic_bayer_radiance, demosaic_bilinear,
-    reconstruct, reconstruct_mosaic, split_superpixel, AngleCodes, AngleRadiance, BayerPattern,
-    HdrParams, HdrResult, MosaicLayout, PolarError, Result,
+    linearise_planes, reconstruct, reconstruct_mosaic, split_superpixel, stokes, AngleCodes,
+    AngleRadiance, BayerPattern, HdrParams, HdrResult, MosaicLayout, PolarError, Result,
+    StokesMaps, StokesParams,
 };
 use hdrkit_core::{CodeImage, Radiance, Response};
 
@@ -91,6 +92,47 @@ impl Shot {
             (Demosaic::Superpixel, _, Some(p)) => demosaic_angle_bayer(&self.codes()?, p),
             (Demosaic::Superpixel, _, None) => codes_to_radiance(&self.codes()?, None),
         }
+    }
+}
+
+/// How [`Shot::stokes`] reads a shot.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ShotStokesOptions {
+    /// Angle planes of a mono mosaic: super-pixel (the default) or bilinear.
+    pub demosaic: Demosaic,
+    /// The Bayer pattern inside each angle plane of a colour sensor.
+    pub colour: Option<BayerPattern>,
+    /// The inverse response that makes the codes linear. Default none: they are linear.
+    pub response: Option<Response>,
+    /// Colour planes only: DoP and AoP of the luminance rather than of each channel.
+    pub luminance: bool,
+}
+
+impl Shot {
+    /// Stokes maps of the shot: its linear angle planes (see [`Shot::planes`]), through the
+    /// response when there is one, with every sample at the top code (or the response's top)
+    /// flagged clipped.
+    pub fn stokes(&self, o: &ShotStokesOptions) -> Result<StokesMaps> {
+        let mut planes = self.planes(o.demosaic, o.colour)?;
+        let bits = self.bits();
+        let mut clip = ((1u32 << bits) - 1) as f32;
+        if let Some(r) = &o.response {
+            (planes, clip) = linearise_planes(&planes, bits, r)?;
+        }
+        if o.luminance && planes.channels() != 3 {
+            return Err(PolarError::Parameter(format!(
+                "luminance applies only to colour input; this one has {} channel(s)",
+                planes.channels()
+            )));
+        }
+        stokes(
+            &planes,
+            &StokesParams {
+                clip_level: Some(clip),
+                luminance: o.luminance,
+                ..Default::default()
+            },
+        )
     }
 }
 

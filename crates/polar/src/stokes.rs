@@ -190,6 +190,15 @@ impl StokesMaps {
             Radiance::from_vec(w, h, c, lo).expect("same size"),
         )
     }
+    /// The maps a picture shows: these, or the green (most sensitive) channel of per-channel
+    /// colour maps.
+    pub fn pictured(&self) -> Result<StokesMaps> {
+        if self.channels() == 1 {
+            Ok(self.clone())
+        } else {
+            self.select_channel(1)
+        }
+    }
     /// The maps of one channel (`c < channels()`), e.g. for a picture of colour maps.
     pub fn select_channel(&self, c: usize) -> Result<StokesMaps> {
         let ch = self.channels();

@@ -108,30 +108,20 @@ fn polar_stokes<'py>(
         .transpose()?;
     let luminance = take(options, "luminance")?.unwrap_or(false);
     no_more(options, "stokes")?;
-    let bits = shot.bits();
+    let options = pol::ShotStokesOptions {
+        demosaic: demosaic.unwrap_or_default(),
+        colour,
+        response,
+        luminance,
+    };
     let (maps, pictured) = py
         .detach(|| {
-            let mut planes = shot.planes(demosaic.unwrap_or_default(), colour)?;
-            let mut clip = ((1u32 << bits) - 1) as f32;
-            if let Some(r) = &response {
-                (planes, clip) = pol::linearise_planes(&planes, bits, r)?;
-            }
-            let maps = pol::stokes(
-                &planes,
-                &pol::StokesParams {
-                    clip_level: Some(clip),
-                    luminance,
-                    ..Default::default()
-                },
-            )?;
-            let pictured = if maps.channels() == 1 {
-                maps.clone()
-            } else {
-                maps.select_channel(1)?
-            };
+            let maps = shot.stokes(&options)?;
+            let pictured = maps.pictured()?;
             Ok::<_, pol::PolarError>((maps, pictured))
         })
         .map_err(fail)?;
+    let bits = shot.bits();
     let report = serde_json::to_string(&maps.report()).map_err(fail)?;
     let range = pol::unit_range_report(&pictured.dop, &pictured.aop, bits).map_err(fail)?;
     let range = serde_json::to_string(&range).map_err(fail)?;
@@ -385,19 +375,7 @@ fn aop_picture<'py>(
     let dop = plane_of::<f32>(dop, "dop", "map")?;
     let flags = flags_of(flags)?;
     let d = hdrkit::viz::AopPictureOptions::default();
-    let weight = match take::<String>(options, "weight")? {
-        None => d.weight,
-        Some(s) => match s.as_str() {
-            "value" => hdrkit::viz::AopWeight::Value,
-            "saturation" => hdrkit::viz::AopWeight::Saturation,
-            "none" => hdrkit::viz::AopWeight::None,
-            _ => {
-                return Err(PyValueError::new_err(format!(
-                    "weight: {s:?} is not value, saturation or none"
-                )))
-            }
-        },
-    };
+    let weight = take_named(options, "weight")?.unwrap_or(d.weight);
     let o = hdrkit::viz::AopPictureOptions {
         weight,
         max_dop: take(options, "max_dop")?.unwrap_or(d.max_dop),

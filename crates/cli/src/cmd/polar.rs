@@ -433,38 +433,26 @@ fn stokes(ctx: &Ctx, a: StokesArgs) -> Result<()> {
     if a.max_dop.is_some() && !pictures {
         anyhow::bail!("--max-dop applies only to .png pictures of --dop or --aop");
     }
-    let (mut planes, bits) = a.input.planes(a.demosaic.unwrap_or_default())?;
-    let mut clip = ((1u32 << bits) - 1) as f32;
-    if let Some(r) = &a.response {
-        (planes, clip) = pol::linearise_planes(&planes, bits, &hdrkit_io::read_response(r)?)?;
-    }
-    if a.luminance && planes.channels() != 3 {
-        anyhow::bail!(
-            "--luminance applies only to colour input; this one has {} channel(s)",
-            planes.channels()
-        );
-    }
-    let luminance = a.luminance;
-    let maps = pol::stokes(
-        &planes,
-        &pol::StokesParams {
-            clip_level: Some(clip),
-            luminance,
-            ..Default::default()
-        },
-    )?;
+    let shot = a.input.shot()?;
+    let options = pol::ShotStokesOptions {
+        demosaic: a.demosaic.unwrap_or_default(),
+        colour: a.input.fmt.colour,
+        response: a
+            .response
+            .as_deref()
+            .map(hdrkit_io::read_response)
+            .transpose()?,
+        luminance: a.luminance,
+    };
+    let maps = shot.stokes(&options).map_err(|e| a.input.about(&shot, e))?;
+    let bits = shot.bits();
     if !stokes_paths.is_empty() {
         for (path, m) in stokes_paths.iter().zip([&maps.s0, &maps.s1, &maps.s2]) {
             hdrkit_io::write_radiance(path, m)?;
             say(format!("wrote {}", path.display()));
         }
     }
-    let pictured = if maps.channels() == 1 {
-        maps.clone()
-    } else {
-        // Pictures show one channel: the green (most sensitive) one of per-channel maps.
-        maps.select_channel(1)?
-    };
+    let pictured = maps.pictured()?;
     write_dop_aop(&pictured, a.dop.as_deref(), a.aop.as_deref(), max_dop)?;
     let rep = maps.report();
     let range = pol::unit_range_report(&pictured.dop, &pictured.aop, bits)?;
