@@ -46,6 +46,15 @@ impl Model {
             _ => 2,
         }
     }
+    /// The encoding a fit of this model reads its codes in when none is given: the 10-bit
+    /// logarithmic sensor's for the log model, plain 16-bit codes for the others.
+    pub fn default_encoding(&self) -> crate::Encoding {
+        let spec = match self {
+            Model::Log => "log10",
+            Model::Linear | Model::Gamma => "linear16",
+        };
+        crate::Encoding::parse(spec).expect("a built-in encoding")
+    }
     /// The formula, for reports.
     pub fn formula(&self) -> &'static str {
         match self {
@@ -130,6 +139,40 @@ impl Fit {
             luminance,
             extrapolated,
         }
+    }
+}
+
+/// A calibration point beside what the fit predicts for its code.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct PointCheck {
+    /// The camera's output.
+    pub code: f64,
+    /// Measured luminance, cd/m².
+    pub luminance: f64,
+    /// The fit's luminance for the code (see [`Prediction::luminance`]).
+    pub predicted: Option<f64>,
+    /// `(predicted − measured) / measured`.
+    pub relative_error: Option<f64>,
+    /// Whether the prediction lies outside the fitted range.
+    pub extrapolated: bool,
+}
+
+impl Fit {
+    /// Each point beside the fit's prediction for it.
+    pub fn check(&self, points: &[Point]) -> Vec<PointCheck> {
+        points
+            .iter()
+            .map(|p| {
+                let pr = self.predict(p.code);
+                PointCheck {
+                    code: p.code,
+                    luminance: p.luminance,
+                    predicted: pr.luminance,
+                    relative_error: pr.luminance.map(|l| (l - p.luminance) / p.luminance),
+                    extrapolated: pr.extrapolated,
+                }
+            })
+            .collect()
     }
 }
 

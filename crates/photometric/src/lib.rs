@@ -36,7 +36,7 @@ pub use calibration::Calibration;
 pub use encoding::{Encoding, MantissaExponent};
 pub use error::{PhotometricError, Result};
 pub use exposure::{stitch, Exposure, Setup};
-pub use fit::{fit, read_points, Fit, Model, Point};
+pub use fit::{fit, read_points, Fit, Model, Point, PointCheck};
 pub use sensor::VirtualSensor;
 
 /// Mean value of every patch box in its condition's image: `image(condition)` gives the image

@@ -67,8 +67,7 @@ fn photometric_fit(
     let model = model_of(model)?;
     let encoding = match encoding {
         Some(e) => encoding_of(e)?,
-        None if model == ph::Model::Log => encoding_of("log10")?,
-        None => encoding_of("linear16")?,
+        None => model.default_encoding(),
     };
     let points = points_of(points_path, points_csv)?;
     let f = py
@@ -77,37 +76,16 @@ fn photometric_fit(
             Some(p) => crate::HdrkitError::new_err(format!("{p}: {e}")),
             None => fail(e),
         })?;
-    let predictions: Vec<serde_json::Value> = points
-        .iter()
-        .map(|p| {
-            let pr = f.predict(p.code);
-            json!({
-                "code": p.code,
-                "luminance": p.luminance,
-                "predicted": pr.luminance,
-                "relative_error": pr.luminance.map(|l| (l - p.luminance) / p.luminance),
-                "extrapolated": pr.extrapolated,
-            })
-        })
-        .collect();
+    let predictions = f.check(&points);
     let mut cal = Calibration::from_fit(&encoding, &f);
     cal.notes.push(match points_path {
         Some(p) => format!("{} fitted to {} points of {p}", model.formula(), f.points),
         None => format!("{} fitted to {} points", model.formula(), f.points),
     });
-    let report = json!({
-        "model": model.name(),
-        "formula": model.formula(),
-        "a": f.a,
-        "b": f.b,
-        "g": f.g,
-        "points": f.points,
-        "luminance_range": [f.luminance_range.0, f.luminance_range.1],
-        "mean_relative_error": f.mean_relative_error,
-        "max_relative_error": f.max_relative_error,
-        "rms_code": f.rms_code,
-        "predictions": predictions,
-    });
+    // The fit's own fields, with the formula and the predictions beside them (as the CLI's).
+    let mut report = serde_json::to_value(&f).map_err(fail)?;
+    report["formula"] = json!(model.formula());
+    report["predictions"] = json!(predictions);
     Ok((report.to_string(), calibration_text(&cal)?))
 }
 

@@ -1,7 +1,7 @@
 //! `hdrkit photometric`: absolute luminance (cd/m²) from any camera, HDR sensors included.
 
 use crate::cmd::calibrate::{calibrate, CalibArgs};
-use crate::common::{parse_f64_pair, say, Ctx, Format, Outputs, StackArgs};
+use crate::common::{parse_f64_pair, say, with_report, Ctx, Format, Outputs, StackArgs};
 use anyhow::{Context, Result};
 use clap::{Args as ClapArgs, Subcommand};
 use hdrkit_core::Radiance;
@@ -189,29 +189,18 @@ fn fit(ctx: &Ctx, a: FitArgs) -> Result<()> {
     let model = a.model;
     let encoding = match &a.encoding {
         Some(e) => Encoding::parse(e)?,
-        None if model == Model::Log => Encoding::parse("log10")?,
-        None => Encoding::parse("linear16")?,
+        None => model.default_encoding(),
     };
     let points = ph::read_points(&a.points)?;
     let f = ph::fit(model, &points).with_context(|| a.points.display().to_string())?;
-    let mut rows = Vec::new();
-    let predictions: Vec<serde_json::Value> = points
+    let predictions = f.check(&points);
+    let rows: Vec<Row> = predictions
         .iter()
-        .map(|p| {
-            let pr = f.predict(p.code);
-            rows.push(Row {
-                measured: p.luminance,
-                code: Some(p.code),
-                recovered: None,
-                fitted: pr.luminance,
-            });
-            json!({
-                "code": p.code,
-                "luminance": p.luminance,
-                "predicted": pr.luminance,
-                "relative_error": pr.luminance.map(|l| (l - p.luminance) / p.luminance),
-                "extrapolated": pr.extrapolated,
-            })
+        .map(|p| Row {
+            measured: p.luminance,
+            code: Some(p.code),
+            recovered: None,
+            fitted: p.predicted,
         })
         .collect();
     if let Some(out) = &a.output {
@@ -240,21 +229,15 @@ fn fit(ctx: &Ctx, a: FitArgs) -> Result<()> {
         100.0 * f.max_relative_error,
         f.rms_code
     ));
-    ctx.emit(json!({
-        "command": "photometric fit",
-        "model": model.name(),
-        "formula": model.formula(),
-        "a": f.a,
-        "b": f.b,
-        "g": f.g,
-        "points": f.points,
-        "luminance_range": [f.luminance_range.0, f.luminance_range.1],
-        "mean_relative_error": f.mean_relative_error,
-        "max_relative_error": f.max_relative_error,
-        "rms_code": f.rms_code,
-        "predictions": predictions,
-        "output": a.output,
-    }));
+    ctx.emit(with_report(
+        json!({
+            "command": "photometric fit",
+            "formula": model.formula(),
+            "predictions": predictions,
+            "output": a.output,
+        }),
+        &f,
+    ));
     Ok(())
 }
 
