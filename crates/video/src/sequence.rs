@@ -391,6 +391,8 @@ pub struct FrameSequence {
     paths: Vec<PathBuf>,
     times: Vec<f64>,
     cycle: usize,
+    /// Whether the cycle's length was stated rather than found from the times.
+    stated: bool,
     /// The format of the first frame loaded, and that frame's path.
     format: OnceLock<(FrameFormat, PathBuf)>,
 }
@@ -472,6 +474,7 @@ impl FrameSequence {
                 times[i]
             )));
         }
+        let stated = cycle.is_some();
         let cycle = match cycle {
             Some(0) => return Err(VideoError::Times("exposure cycle of length 0".into())),
             Some(n) if n > times.len() => {
@@ -500,6 +503,7 @@ impl FrameSequence {
             paths,
             times,
             cycle,
+            stated,
             format: OnceLock::new(),
         })
     }
@@ -532,6 +536,31 @@ impl FrameSequence {
     /// Length of the exposure cycle (`N`: frame `i` has the time of frame `i % N`).
     pub fn cycle_len(&self) -> usize {
         self.cycle
+    }
+
+    /// The exposures the sequence cycles through, as the temporal mode needs them: the first
+    /// [`cycle_len`](Self::cycle_len) times, two or more, and distinct unless the cycle's length
+    /// was stated (times that never repeat are found to "cycle" once over the whole sequence).
+    pub fn exposure_cycle(&self) -> Result<&[f64]> {
+        let cycle = &self.times[..self.cycle];
+        let mut distinct = cycle.to_vec();
+        distinct.sort_by(f64::total_cmp);
+        distinct.dedup();
+        if !self.stated && distinct.len() < cycle.len() {
+            return Err(VideoError::Times(format!(
+                "{} camera: the exposure times do not repeat with a fixed cycle (times {:?} s); \
+                 state the cycle's length (--cycle N) to have the first frame that breaks it named",
+                self.camera, self.times
+            )));
+        }
+        if cycle.len() < 2 {
+            return Err(VideoError::Times(format!(
+                "{} camera: the frames all have one exposure time ({} s): the temporal mode needs \
+                 a cycle of two or more",
+                self.camera, cycle[0]
+            )));
+        }
+        Ok(cycle)
     }
 
     /// The format of the frames, once a frame has been loaded.
@@ -772,5 +801,39 @@ pub fn open_sink(
              raw radiance video)",
             path.display()
         ))),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn seq(times: &[f64], cycle: Option<usize>) -> FrameSequence {
+        let paths = (0..times.len())
+            .map(|i| PathBuf::from(format!("f{i}.png")))
+            .collect();
+        FrameSequence::new("left", paths, times.to_vec(), cycle).unwrap()
+    }
+
+    #[test]
+    fn the_exposure_cycle_is_two_or_more_distinct_times_unless_stated() {
+        assert_eq!(
+            seq(&[1.0, 4.0, 1.0, 4.0, 1.0], None)
+                .exposure_cycle()
+                .unwrap(),
+            [1.0, 4.0]
+        );
+        let e = seq(&[1.0, 4.0, 2.0, 4.0], None)
+            .exposure_cycle()
+            .unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("left camera: the exposure times do not repeat"),
+            "{e}"
+        );
+        let stated = seq(&[1.0, 4.0, 4.0, 1.0, 4.0, 4.0], Some(3));
+        assert_eq!(stated.exposure_cycle().unwrap(), [1.0, 4.0, 4.0]);
+        let e = seq(&[2.0, 2.0, 2.0], None).exposure_cycle().unwrap_err();
+        assert!(e.to_string().contains("all have one exposure time"), "{e}");
     }
 }
