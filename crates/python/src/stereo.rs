@@ -3,10 +3,9 @@
 //! native stream object that keeps the library's streaming state (the last N frames).
 
 use hdrkit::core::{CodeImage, Image, Response};
-use hdrkit::stereo::spatial::{Segmentation, SpatialParams};
+use hdrkit::stereo::spatial::SpatialParams;
 use hdrkit::stereo::{
-    MotionParams, MotionReport, SpatialReport, TemporalFrame, TemporalParams, TemporalStream,
-    ViewReport,
+    MotionReport, SpatialReport, TemporalFrame, TemporalParams, TemporalStream, ViewReport,
 };
 use numpy::ndarray::Array2;
 use numpy::IntoPyArray;
@@ -38,53 +37,22 @@ fn response_for(given: Option<&Response>, frame: &CodeImage) -> PyResult<Respons
 
 /// The library's spatial parameters with the CLI's options (same names) laid over them.
 fn spatial_params(options: &Bound<'_, PyDict>) -> PyResult<SpatialParams> {
-    let naive = take::<bool>(options, "naive")?.unwrap_or(false);
-    let cost = take_named(options, "cost")?;
-    let grid: Option<usize> = take(options, "grid")?;
-    let cell: Option<usize> = take(options, "cell")?;
-    if naive && (cost.is_some() || grid.is_some() || cell.is_some()) {
-        return Err(PyValueError::new_err(
-            "naive fixes the segmentation and the cost: grid, cell and cost do not apply with it",
-        ));
-    }
-    if grid.is_some() && cell.is_some() {
-        return Err(PyValueError::new_err(
-            "grid (square blocks) and cell (the over-segmentation's cell) exclude each other",
-        ));
-    }
-    for (name, v) in [("grid", grid), ("cell", cell)] {
-        if v == Some(0) {
-            return Err(PyValueError::new_err(format!("{name}: 0 pixels")));
-        }
-    }
-    let mut p = if naive {
-        SpatialParams::naive()
-    } else {
-        SpatialParams::default()
-    };
-    if let Some(c) = cost {
-        p.cost = c;
-    }
-    if let Some(block) = grid {
-        p.segmentation = Segmentation::Grid { block };
-    }
-    if let Some(cell) = cell {
-        p.segmentation = Segmentation::Oversegment(hdrkit::stereo::SegmentParams {
-            cell,
-            ..Default::default()
-        });
-    }
     let flag = |key: &str| -> PyResult<bool> { Ok(take::<bool>(options, key)?.unwrap_or(false)) };
-    p.reexpose &= !flag("no_reexpose")?;
-    p.classify &= !flag("no_classify")?;
-    p.propagate &= !flag("no_idp")?;
-    if flag("no_consensus")? {
-        p.consensus = None;
+    hdrkit::stereo::SpatialOptions {
+        naive: flag("naive")?,
+        cost: take_named(options, "cost")?,
+        grid: take(options, "grid")?,
+        cell: take(options, "cell")?,
+        no_reexpose: flag("no_reexpose")?,
+        no_classify: flag("no_classify")?,
+        no_idp: flag("no_idp")?,
+        no_consensus: flag("no_consensus")?,
+        exhaustive: flag("exhaustive")?,
+        max_disparity: take(options, "max_disparity")?,
+        vertical: take(options, "vertical")?,
     }
-    p.coarse_to_fine &= !flag("exhaustive")?;
-    p.max_disparity = take(options, "max_disparity")?.unwrap_or(p.max_disparity);
-    p.vertical = take(options, "vertical")?.unwrap_or(p.vertical);
-    Ok(p)
+    .resolve()
+    .map_err(fail)
 }
 
 fn view_report(v: &ViewReport) -> Value {
@@ -176,25 +144,8 @@ fn stereo_cycle(times: Vec<f64>, cycle: Option<usize>) -> PyResult<Vec<f64>> {
     let names = (0..times.len())
         .map(|i| PathBuf::from(format!("times[{i}]")))
         .collect();
-    let seq = hdrkit::video::FrameSequence::new("frames", names, times, cycle).map_err(fail)?;
-    let c = seq.times()[..seq.cycle_len()].to_vec();
-    let mut distinct = c.clone();
-    distinct.sort_by(f64::total_cmp);
-    distinct.dedup();
-    if cycle.is_none() && distinct.len() < c.len() {
-        return Err(fail(format!(
-            "the exposure times do not repeat with a fixed cycle (times {:?} s); pass cycle=N \
-             to name the first frame that breaks an N-exposure cycle",
-            seq.times()
-        )));
-    }
-    if c.len() < 2 {
-        return Err(fail(format!(
-            "the frames all have one exposure time ({} s): the temporal mode needs a cycle of \
-             two or more",
-            c[0]
-        )));
-    }
+    let seq = hdrkit::video::FrameSequence::new("this", names, times, cycle).map_err(fail)?;
+    let c = seq.exposure_cycle().map_err(fail)?.to_vec();
     Ok(c)
 }
 
@@ -261,26 +212,16 @@ impl StereoTemporal {
         options: &Bound<'_, PyDict>,
     ) -> PyResult<Self> {
         let bgr = bgr(channel_order)?;
-        let no_motion = take::<bool>(options, "no_motion")?.unwrap_or(false);
-        let block: Option<usize> = take(options, "block")?;
-        let search: Option<u32> = take(options, "search")?;
+        let motion = hdrkit::stereo::MotionOptions {
+            no_motion: take(options, "no_motion")?.unwrap_or(false),
+            block: take(options, "block")?,
+            search: take(options, "search")?,
+        };
         no_more(options, "temporal")?;
-        if no_motion && (block.is_some() || search.is_some()) {
-            return Err(PyValueError::new_err(
-                "block and search do not apply with no_motion (there is no motion estimation)",
-            ));
-        }
-        let d = MotionParams::default();
         let params = TemporalParams {
-            motion: MotionParams {
-                block: block.unwrap_or(d.block),
-                search: search.unwrap_or(d.search),
-                compensate: !no_motion,
-                ..d
-            },
+            motion: motion.resolve().map_err(fail)?,
             ..TemporalParams::default()
         };
-        params.motion.validate().map_err(fail)?;
         let response = response.map(|a| response_of(a, bgr)).transpose()?;
         let stream = match &response {
             Some(r) => Some(TemporalStream::new(&cycle, r, &params).map_err(fail)?),

@@ -108,7 +108,7 @@ def test_spatial_errors(spatial_rig):
         stereo.spatial(left[0].astype(np.float32), right[0], tl[0], tr[0])
     with pytest.raises(ValueError, match="C-contiguous"):
         stereo.spatial(left[0][:, ::2], right[0][:, ::2], tl[0], tr[0])
-    with pytest.raises(ValueError, match="naive"):
+    with pytest.raises(hdrkit.HdrkitError, match="naive"):
         stereo.spatial(left[0], right[0], tl[0], tr[0], naive=True, grid=8)
     with pytest.raises(hdrkit.HdrkitError, match="short and a long"):
         stereo.spatial(left[0], right[0], tl[0], tl[0])
@@ -172,7 +172,7 @@ def test_temporal_errors(temporal_rig):
     frames, times = camera(rig / "left")
     with pytest.raises(TypeError, match="unexpected keyword argument"):
         stereo.temporal_stream(iter(frames), times, serach=4)  # before any frame is read
-    with pytest.raises(ValueError, match="no_motion"):
+    with pytest.raises(hdrkit.HdrkitError, match="no_motion"):
         stereo.temporal(frames, times, no_motion=True, block=8)
     with pytest.raises(TypeError, match="uint8 or uint16"):
         stereo.temporal([f.astype(np.float64) for f in frames], times)

@@ -30,6 +30,7 @@ pub mod lut;
 pub mod matching;
 pub mod merge;
 pub mod motion;
+pub mod options;
 pub mod regions;
 pub mod segment;
 pub mod spatial;
@@ -44,6 +45,7 @@ pub use lut::CodeLut;
 pub use matching::{cost_at, match_regions, match_regions_coarse_to_fine, Cost, Match, Search};
 pub use merge::HatMerge;
 pub use motion::{align, Aligned, Aligner, MotionField, MotionParams, MotionReport};
+pub use options::{MotionOptions, SpatialOptions};
 pub use regions::{Regions, Run};
 pub use segment::{oversegment, SegmentParams};
 pub use spatial::{

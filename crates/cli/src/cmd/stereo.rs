@@ -7,7 +7,7 @@ use anyhow::{bail, Context, Result};
 use clap::{Args as ClapArgs, Subcommand};
 use hdrkit_core::{CodeImage, Radiance, Response};
 use hdrkit_evaluate::ViewMetric;
-use hdrkit_stereo::spatial::{spatial_hdr, Segmentation, SpatialParams};
+use hdrkit_stereo::spatial::{spatial_hdr, SpatialParams};
 use hdrkit_stereo::Cost;
 use hdrkit_video::{
     open_preview, open_sink, FrameFormat, FrameSequence, FramesSpec, HdrSink, PreviewSink,
@@ -59,12 +59,12 @@ pub struct TemporalArgs {
     /// Fig. 3.20(a) baseline).
     #[arg(long)]
     pub no_motion: bool,
-    /// Block size of the motion estimation, pixels.
-    #[arg(long, default_value_t = hdrkit_stereo::MotionParams::default().block, conflicts_with = "no_motion")]
-    pub block: usize,
-    /// Motion search radius, pixels (both axes).
-    #[arg(long, default_value_t = hdrkit_stereo::MotionParams::default().search, conflicts_with = "no_motion")]
-    pub search: u32,
+    #[arg(long, conflicts_with = "no_motion", value_name = "PIXELS",
+          help = format!("Block size of the motion estimation, pixels [default: {}]", hdrkit_stereo::MotionParams::default().block))]
+    pub block: Option<usize>,
+    #[arg(long, conflicts_with = "no_motion", value_name = "PIXELS",
+          help = format!("Motion search radius, pixels (both axes) [default: {}]", hdrkit_stereo::MotionParams::default().search))]
+    pub search: Option<u32>,
     /// Exposures per cycle; frame i must have the time of frame i mod N (default: the
     /// period the times show).
     #[arg(long, value_name = "N")]
@@ -343,32 +343,20 @@ fn open_camera(
 fn spatial(ctx: &Ctx, a: SpatialArgs) -> Result<()> {
     let (left, right, format) = a.io.open(None)?;
     let response = a.io.response(&format)?;
-    let mut params = if a.naive {
-        SpatialParams::naive()
-    } else {
-        SpatialParams::default()
-    };
-    if let Some(cost) = a.cost {
-        params.cost = cost;
+    let params = hdrkit_stereo::SpatialOptions {
+        naive: a.naive,
+        cost: a.cost,
+        grid: a.grid,
+        cell: a.cell,
+        no_reexpose: a.no_reexpose,
+        no_classify: a.no_classify,
+        no_idp: a.no_idp,
+        no_consensus: a.no_consensus,
+        exhaustive: a.exhaustive,
+        max_disparity: Some(a.max_disparity),
+        vertical: Some(a.vertical),
     }
-    if let Some(block) = a.grid {
-        params.segmentation = Segmentation::Grid { block };
-    }
-    if let Some(cell) = a.cell {
-        params.segmentation = Segmentation::Oversegment(hdrkit_stereo::SegmentParams {
-            cell,
-            ..Default::default()
-        });
-    }
-    params.reexpose &= !a.no_reexpose;
-    params.classify &= !a.no_classify;
-    params.propagate &= !a.no_idp;
-    if a.no_consensus {
-        params.consensus = None;
-    }
-    params.coarse_to_fine &= !a.exhaustive;
-    params.max_disparity = a.max_disparity;
-    params.vertical = a.vertical;
+    .resolve()?;
 
     let n = left.len();
     let mut sinks = a.io.sinks(&format, n)?;
@@ -455,38 +443,20 @@ fn spatial(ctx: &Ctx, a: SpatialArgs) -> Result<()> {
 }
 
 fn temporal(ctx: &Ctx, a: TemporalArgs) -> Result<()> {
-    use hdrkit_stereo::{MotionParams, TemporalFrame, TemporalParams, TemporalStream};
+    use hdrkit_stereo::{TemporalFrame, TemporalParams, TemporalStream};
     let (left, right, format) = a.io.open(a.cycle)?;
     let response = a.io.response(&format)?;
     let params = TemporalParams {
-        motion: MotionParams {
+        motion: hdrkit_stereo::MotionOptions {
+            no_motion: a.no_motion,
             block: a.block,
             search: a.search,
-            compensate: !a.no_motion,
-            ..MotionParams::default()
-        },
+        }
+        .resolve()?,
         ..TemporalParams::default()
     };
     let stream = |seq: &FrameSequence| -> Result<TemporalStream> {
-        let cycle = &seq.times()[..seq.cycle_len()];
-        let mut distinct = cycle.to_vec();
-        distinct.sort_by(f64::total_cmp);
-        distinct.dedup();
-        if a.cycle.is_none() && distinct.len() < cycle.len() {
-            bail!(
-                "the {} camera's exposure times do not repeat with a fixed cycle (times {:?} s); \
-                 pass --cycle N to name the first frame that breaks an N-exposure cycle",
-                seq.camera(),
-                seq.times()
-            );
-        }
-        if cycle.len() < 2 {
-            bail!(
-                "the {} camera's frames all have one exposure time ({} s): the temporal mode needs a cycle of two or more",
-                seq.camera(),
-                cycle[0]
-            );
-        }
+        let cycle = seq.exposure_cycle()?;
         Ok(TemporalStream::new(cycle, &response, &params)?)
     };
     let mut streams = [stream(&left)?, stream(&right)?];
