@@ -34,8 +34,8 @@ pub use error::{PolarError, Result};
 pub use exposure::{equivalent_exposure_maps, equivalent_exposures, exposure_ratio};
 pub use hdr::{
     reconstruct, reconstruct_mosaic, reconstruct_mosaic_into, reconstruct_with_polarization,
-    FillParams, HdrMethod, HdrParams, HdrReport, HdrResult, NoiseModel, Weighting, CLIPPED_HIGH,
-    CLIPPED_LOW, MAX_FILL_SIGMA, VALID,
+    FillParams, HdrMethod, HdrOptions, HdrParams, HdrReport, HdrResult, NoiseModel, Weighting,
+    CLIPPED_HIGH, CLIPPED_LOW, MAX_FILL_SIGMA, VALID,
 };
 pub use itm::{codes_to_unit, expand, ItmMethod, ItmParams};
 pub use layout::MosaicLayout;

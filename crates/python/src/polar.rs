@@ -187,36 +187,6 @@ fn polar_split<'py>(
         .collect()
 }
 
-/// The weighting asked for, its noise model's options laid over the library's model (refused
-/// with another weighting, as the CLI refuses them).
-fn weighting(options: &Bound<'_, PyDict>) -> PyResult<pol::Weighting> {
-    let name: Option<String> = take(options, "weighting")?;
-    let mut w = match name {
-        Some(s) => pol::Weighting::parse(&s).ok_or_else(|| {
-            PyValueError::new_err(format!(
-                "weighting: unknown weighting {s:?} (seed, exposure, noise)"
-            ))
-        })?,
-        None => pol::HdrParams::default().weighting,
-    };
-    let full_well: Option<f64> = take(options, "full_well")?;
-    let read_noise: Option<f64> = take(options, "read_noise")?;
-    match &mut w {
-        pol::Weighting::NoiseOptimal(m) => {
-            m.full_well = full_well.unwrap_or(m.full_well);
-            m.read_noise = read_noise.unwrap_or(m.read_noise);
-        }
-        other if full_well.is_some() || read_noise.is_some() => {
-            return Err(crate::HdrkitError::new_err(format!(
-                "full_well and read_noise apply to weighting=\"noise\", not {}",
-                other.name()
-            )))
-        }
-        _ => {}
-    }
-    Ok(w)
-}
-
 /// Single-shot HDR as `hdrkit polar hdr`: (maps dict, report JSON). The dict holds radiance
 /// (H×W×C float32, demosaiced for a colour sensor), the per-unit dop, aop, weight, validity
 /// and filled maps, the validity picture, and the pictured polarization (`shown_dop`,
@@ -245,32 +215,27 @@ fn polar_hdr<'py>(
         None => d.method,
     };
     let colour: Option<pol::BayerPattern> = take_named(options, "colour")?;
-    let sigma = take(options, "sigma")?.unwrap_or(d.sigma);
-    let well_exposed: [f64; 2] =
-        take::<(f64, f64)>(options, "well_exposed")?.map_or(d.well_exposed, |(lo, hi)| [lo, hi]);
-    let weighting = weighting(options)?;
-    let no_fill = take(options, "no_fill")?.unwrap_or(false);
-    let fill_sigma: Option<f64> = take(options, "fill_sigma")?;
-    let fill_min_confidence: Option<f64> = take(options, "fill_min_confidence")?;
-    no_more(options, "hdr")?;
-    if no_fill && (fill_sigma.is_some() || fill_min_confidence.is_some()) {
-        return Err(crate::HdrkitError::new_err(
-            "fill_sigma and fill_min_confidence conflict with no_fill",
-        ));
-    }
-    let fd = pol::FillParams::default();
-    let params = pol::HdrParams {
-        method,
-        sigma,
-        well_exposed,
-        weighting,
-        fill_polarization: (!no_fill).then(|| pol::FillParams {
-            sigma: fill_sigma.unwrap_or(fd.sigma),
-            min_confidence: fill_min_confidence.unwrap_or(fd.min_confidence),
-            ..fd
-        }),
-        ..d
+    let weighting = match take::<String>(options, "weighting")? {
+        Some(s) => Some(pol::Weighting::parse(&s).ok_or_else(|| {
+            PyValueError::new_err(format!(
+                "weighting: unknown weighting {s:?} (seed, exposure, noise)"
+            ))
+        })?),
+        None => None,
     };
+    let params = pol::HdrOptions {
+        method: Some(method),
+        sigma: take(options, "sigma")?,
+        well_exposed: take::<(f64, f64)>(options, "well_exposed")?.map(|(lo, hi)| [lo, hi]),
+        weighting,
+        full_well: take(options, "full_well")?,
+        read_noise: take(options, "read_noise")?,
+        no_fill: take(options, "no_fill")?.unwrap_or(false),
+        fill_sigma: take(options, "fill_sigma")?,
+        fill_min_confidence: take(options, "fill_min_confidence")?,
+    };
+    no_more(options, "hdr")?;
+    let params = params.resolve().map_err(fail)?;
     let response = match response {
         Some(r) => response_of(r, bgr)?,
         None => hdrkit::core::Response::linear(shot.bits(), 1).map_err(fail)?,

@@ -174,9 +174,9 @@ def test_bad_inputs_and_options_are_clear_exceptions(mosaic):
         polar.stokes(mosaic, max_dop=0.5)
     with pytest.raises(ValueError, match="method: .*one of eq13, eq16, hybrid"):
         polar.hdr(mosaic, 0.01, method="eq14")
-    with pytest.raises(hdrkit.HdrkitError, match="full_well and read_noise apply to weighting=\"noise\", not seed"):
+    with pytest.raises(hdrkit.HdrkitError, match="full well and read noise apply to the noise weighting, not seed"):
         polar.hdr(mosaic, 0.01, weighting="seed", full_well=1000.0)
-    with pytest.raises(hdrkit.HdrkitError, match="conflict with no_fill"):
+    with pytest.raises(hdrkit.HdrkitError, match="do not apply without the fill"):
         polar.hdr(mosaic, 0.01, no_fill=True, fill_sigma=3.0)
     with pytest.raises(hdrkit.HdrkitError, match="t0 = -1 is not a positive"):
         polar.hdr(mosaic, -1.0)

@@ -227,12 +227,14 @@ pub struct HdrArgs {
     /// the fill off (the unit-alone reconstruction).
     #[arg(long)]
     pub no_fill: bool,
-    /// σ of the polarization fill in units (0..=64; reach further comes from coarser levels).
-    #[arg(long, default_value_t = pol::FillParams::default().sigma, conflicts_with = "no_fill")]
-    pub fill_sigma: f64,
-    /// Smallest confidence (Gaussian mass on determined units, 0..1) a filled value needs.
-    #[arg(long, default_value_t = pol::FillParams::default().min_confidence, conflicts_with = "no_fill")]
-    pub fill_min_confidence: f64,
+    #[arg(long, conflicts_with = "no_fill", help = format!(
+        "σ of the polarization fill in units (0..=64; reach further comes from coarser levels) [default: {}]",
+        pol::FillParams::default().sigma))]
+    pub fill_sigma: Option<f64>,
+    #[arg(long, conflicts_with = "no_fill", help = format!(
+        "Smallest confidence (Gaussian mass on determined units, 0..1) a filled value needs [default: {}]",
+        pol::FillParams::default().min_confidence))]
+    pub fill_min_confidence: Option<f64>,
     /// Also write the DoP (.png picture, or a radiance file of values).
     #[arg(long, value_name = "FILE")]
     pub dop: Option<PathBuf>,
@@ -487,24 +489,6 @@ fn parse_weighting(s: &str) -> std::result::Result<pol::Weighting, String> {
         .ok_or_else(|| format!("unknown weighting {s:?} (seed, exposure, noise)"))
 }
 
-/// The weighting asked for, its noise model's options laid over the library's model; they are
-/// refused with another weighting.
-fn weighting(a: &HdrArgs) -> Result<pol::Weighting> {
-    let mut w = a.weighting.unwrap_or(pol::HdrParams::default().weighting);
-    match &mut w {
-        pol::Weighting::NoiseOptimal(m) => {
-            m.full_well = a.full_well.unwrap_or(m.full_well);
-            m.read_noise = a.read_noise.unwrap_or(m.read_noise);
-        }
-        other if a.full_well.is_some() || a.read_noise.is_some() => anyhow::bail!(
-            "--full-well and --read-noise apply to --weighting noise, not {}",
-            other.name()
-        ),
-        _ => {}
-    }
-    Ok(w)
-}
-
 fn hdr(ctx: &Ctx, a: HdrArgs) -> Result<()> {
     [&a.dop, &a.aop]
         .into_iter()
@@ -532,18 +516,18 @@ fn hdr(ctx: &Ctx, a: HdrArgs) -> Result<()> {
             Response::linear(bits, 1)?
         }
     };
-    let params = pol::HdrParams {
-        method: a.method,
-        sigma: a.sigma,
-        well_exposed: [a.well_exposed.0, a.well_exposed.1],
-        weighting: weighting(&a)?,
-        fill_polarization: (!a.no_fill).then(|| pol::FillParams {
-            sigma: a.fill_sigma,
-            min_confidence: a.fill_min_confidence,
-            ..Default::default()
-        }),
-        ..Default::default()
-    };
+    let params = pol::HdrOptions {
+        method: Some(a.method),
+        sigma: Some(a.sigma),
+        well_exposed: Some([a.well_exposed.0, a.well_exposed.1]),
+        weighting: a.weighting,
+        full_well: a.full_well,
+        read_noise: a.read_noise,
+        no_fill: a.no_fill,
+        fill_sigma: a.fill_sigma,
+        fill_min_confidence: a.fill_min_confidence,
+    }
+    .resolve()?;
     let pol::ShotHdr { hdr: res, radiance } =
         pol::single_shot_hdr(&shot, colour, a.t0, &response, &params)
             .map_err(|e| a.input.about(&shot, e))?;

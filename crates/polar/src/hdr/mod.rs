@@ -89,7 +89,7 @@ mod reference;
 
 pub use fused::{reconstruct_mosaic, reconstruct_mosaic_into};
 pub use params::{
-    FillParams, HdrMethod, HdrParams, NoiseModel, Weighting, CLIPPED_HIGH, CLIPPED_LOW,
+    FillParams, HdrMethod, HdrOptions, HdrParams, NoiseModel, Weighting, CLIPPED_HIGH, CLIPPED_LOW,
     MAX_FILL_SIGMA, VALID,
 };
 pub use reference::{reconstruct, reconstruct_with_polarization};

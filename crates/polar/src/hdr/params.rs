@@ -156,6 +156,69 @@ impl Default for HdrParams {
     }
 }
 
+/// The reconstruction's options as a user states them; each one left unset keeps
+/// [`HdrParams`]'s default. [`HdrOptions::resolve`] refuses what does not apply.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct HdrOptions {
+    /// The estimate.
+    pub method: Option<HdrMethod>,
+    /// σ of the Gaussian weight on normalised codes.
+    pub sigma: Option<f64>,
+    /// The well-exposed band of normalised codes.
+    pub well_exposed: Option<[f64; 2]>,
+    /// The sample weights.
+    pub weighting: Option<Weighting>,
+    /// The noise weighting's full well, electrons (that weighting only).
+    pub full_well: Option<f64>,
+    /// The noise weighting's read noise, electrons (that weighting only).
+    pub read_noise: Option<f64>,
+    /// No polarization fill (the unit-alone reconstruction).
+    pub no_fill: bool,
+    /// σ of the polarization fill, units.
+    pub fill_sigma: Option<f64>,
+    /// The fill's confidence floor.
+    pub fill_min_confidence: Option<f64>,
+}
+
+impl HdrOptions {
+    /// The parameters these options ask for.
+    pub fn resolve(&self) -> Result<HdrParams> {
+        let d = HdrParams::default();
+        let mut weighting = self.weighting.unwrap_or(d.weighting);
+        match &mut weighting {
+            Weighting::NoiseOptimal(m) => {
+                m.full_well = self.full_well.unwrap_or(m.full_well);
+                m.read_noise = self.read_noise.unwrap_or(m.read_noise);
+            }
+            other if self.full_well.is_some() || self.read_noise.is_some() => {
+                return Err(PolarError::Parameter(format!(
+                    "full well and read noise apply to the noise weighting, not {}",
+                    other.name()
+                )))
+            }
+            _ => {}
+        }
+        if self.no_fill && (self.fill_sigma.is_some() || self.fill_min_confidence.is_some()) {
+            return Err(PolarError::Parameter(
+                "the fill's sigma and confidence floor do not apply without the fill".into(),
+            ));
+        }
+        let fill = FillParams::default();
+        Ok(HdrParams {
+            method: self.method.unwrap_or(d.method),
+            sigma: self.sigma.unwrap_or(d.sigma),
+            well_exposed: self.well_exposed.unwrap_or(d.well_exposed),
+            weighting,
+            fill_polarization: (!self.no_fill).then(|| FillParams {
+                sigma: self.fill_sigma.unwrap_or(fill.sigma),
+                min_confidence: self.fill_min_confidence.unwrap_or(fill.min_confidence),
+                ..fill
+            }),
+            ..d
+        })
+    }
+}
+
 /// How [`HdrParams::fill_polarization`] estimates d, θ from the neighbourhood.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FillParams {
@@ -200,4 +263,42 @@ pub(super) fn check_fill(fp: &FillParams) -> Result<()> {
         )));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn options_resolve_over_the_defaults_and_refuse_what_does_not_apply() {
+        assert_eq!(
+            HdrOptions::default().resolve().unwrap(),
+            HdrParams::default()
+        );
+        let noise = HdrOptions {
+            weighting: Some(Weighting::NoiseOptimal(NoiseModel::default())),
+            full_well: Some(9000.0),
+            no_fill: true,
+            ..Default::default()
+        }
+        .resolve()
+        .unwrap();
+        match noise.weighting {
+            Weighting::NoiseOptimal(m) => assert_eq!(m.full_well, 9000.0),
+            w => panic!("{w:?}"),
+        }
+        assert_eq!(noise.fill_polarization, None);
+        let seed = HdrOptions {
+            weighting: Some(Weighting::Seed),
+            read_noise: Some(2.0),
+            ..Default::default()
+        };
+        assert!(seed.resolve().unwrap_err().to_string().contains("not seed"));
+        let unfilled = HdrOptions {
+            no_fill: true,
+            fill_sigma: Some(3.0),
+            ..Default::default()
+        };
+        assert!(unfilled.resolve().is_err());
+    }
 }
