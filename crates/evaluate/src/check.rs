@@ -25,6 +25,7 @@ impl Default for WellExposed {
 
 /// How well a predicted image matches a real one.
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct Prediction {
     /// PSNR in dB with the peak = largest code (255 at 8 bits); +∞ for a perfect prediction.
     pub psnr_db: f64,
@@ -90,6 +91,7 @@ pub fn compare_codes(
 
 /// One held-out exposure of [`check_stack`].
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct HeldOut {
     /// Index of the frame left out.
     pub frame: usize,
@@ -98,7 +100,16 @@ pub struct HeldOut {
     /// Its exposure time.
     pub time: f64,
     /// How well the others predicted it.
+    #[cfg_attr(feature = "serde", serde(flatten))]
     pub prediction: Prediction,
+}
+
+/// The mean PSNR (dB) and the mean absolute code error over held-out frames (a plain mean in
+/// frame order; +∞ PSNR when any prediction is perfect).
+pub fn mean_scores(held: &[HeldOut]) -> (f64, f64) {
+    let n = held.len() as f64;
+    let sum = |f: fn(&Prediction) -> f64| held.iter().map(|h| f(&h.prediction)).sum::<f64>() / n;
+    (sum(|p| p.psnr_db), sum(|p| p.mean_abs_code_error))
 }
 
 /// For every frame of `stack` (when at least two others remain), runs `pipeline` (calibrate and
@@ -142,6 +153,23 @@ pub fn check_stack<E: std::fmt::Display>(
 mod tests {
     use super::*;
     use hdrkit_core::Frame;
+
+    #[test]
+    fn mean_scores_average_in_frame_order() {
+        let held = |frame, psnr_db, mean_abs_code_error| HeldOut {
+            frame,
+            name: format!("f{frame}"),
+            time: 1.0,
+            prediction: Prediction {
+                psnr_db,
+                mean_abs_code_error,
+                values: 1,
+            },
+        };
+        let h = [held(0, 30.0, 2.0), held(1, 40.0, 1.0), held(2, 35.0, 3.0)];
+        assert_eq!(mean_scores(&h), (35.0, 2.0));
+        assert_eq!(mean_scores(&h[..1]), (30.0, 2.0));
+    }
 
     #[test]
     fn scores_are_exact_for_a_perfect_prediction_and_grow_with_error() {

@@ -25,7 +25,7 @@ mod error;
 mod reexpose;
 mod view_score;
 
-pub use check::{check_stack, compare_codes, HeldOut, Prediction, WellExposed};
+pub use check::{check_stack, compare_codes, mean_scores, HeldOut, Prediction, WellExposed};
 pub use compare::{
     compare, CompareImage, CompareMetrics, CompareOptions, CompareReport, DynamicRangeReport,
     ImageKind, LogErrorReport, Metric, Outcome, Percentile, PsnrReport, Pu21PsnrReport,

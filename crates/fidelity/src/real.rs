@@ -3,7 +3,7 @@
 
 use crate::pipeline::Pipeline;
 use hdrkit_core::{CodeImage, ExposureStack, Frame};
-use hdrkit_evaluate::{check_stack, WellExposed};
+use hdrkit_evaluate::{check_stack, mean_scores, WellExposed};
 use serde::Serialize;
 use std::path::Path;
 
@@ -187,7 +187,7 @@ pub fn loo_psnr(pipeline: &Pipeline, stack: &ExposureStack) -> Result<f64, Strin
         pipeline.run(sub).map(|o| (o.response, o.merged.radiance))
     })
     .map_err(|e| e.to_string())?;
-    Ok(held.iter().map(|h| h.prediction.psnr_db).sum::<f64>() / held.len() as f64)
+    Ok(mean_scores(&held).0)
 }
 
 /// Scores every pipeline on `real`.

@@ -15,11 +15,8 @@ use crate::convert::{bgr, codes_of, describe, radiance_of, response_of, stack_of
 use crate::fail;
 use crate::kwargs::{no_more, take, take_named};
 
-/// One held-out frame: (frame, name, time, PSNR dB, mean absolute code error, values compared).
-type HeldOutRow = (usize, String, f64, f64, f64, usize);
-
-/// Leave-one-out exposure prediction (`hdrkit check-stack`): (one row per held-out frame, the
-/// merge's name, the calibration's name or "given").
+/// Leave-one-out exposure prediction (`hdrkit check-stack`): (the report JSON — every held-out
+/// frame and the means —, the merge's name, the calibration's name or "given").
 #[pyfunction]
 #[pyo3(signature = (images, times, response, bits, channel_order, options))]
 fn check_stack<'py>(
@@ -30,7 +27,7 @@ fn check_stack<'py>(
     bits: Option<u8>,
     channel_order: &str,
     options: &Bound<'py, PyDict>,
-) -> PyResult<(Vec<HeldOutRow>, String, String)> {
+) -> PyResult<(String, String, String)> {
     let bgr = bgr(channel_order)?;
     let stack = stack_of(images, times, bits, bgr)?;
     let kind: MergeKind = take_named(options, "merge")?.unwrap_or_default();
@@ -89,20 +86,17 @@ fn check_stack<'py>(
             })
         })
         .map_err(fail)?;
-    let rows = held
-        .into_iter()
-        .map(|h| {
-            (
-                h.frame,
-                h.name,
-                h.time,
-                h.prediction.psnr_db,
-                h.prediction.mean_abs_code_error,
-                h.prediction.values,
-            )
-        })
-        .collect();
-    Ok((rows, kind.name().to_string(), calibration.to_string()))
+    let (mean_psnr_db, mean_abs_code_error) = hdrkit::evaluate::mean_scores(&held);
+    let report = serde_json::json!({
+        "frames": held,
+        "mean_psnr_db": mean_psnr_db,
+        "mean_abs_code_error": mean_abs_code_error,
+    });
+    Ok((
+        report.to_string(),
+        kind.name().to_string(),
+        calibration.to_string(),
+    ))
 }
 
 /// One side of a comparison: float32 radiance, or uint8/uint16 picture codes scaled to 0..1

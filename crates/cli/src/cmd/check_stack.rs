@@ -67,13 +67,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
             h.name, h.time, h.prediction.psnr_db, h.prediction.mean_abs_code_error
         ));
     }
-    let mean = |f: &dyn Fn(&hdrkit_evaluate::HeldOut) -> f64| {
-        held.iter().map(f).sum::<f64>() / held.len() as f64
-    };
-    let (psnr, mae) = (
-        mean(&|h| h.prediction.psnr_db),
-        mean(&|h| h.prediction.mean_abs_code_error),
-    );
+    let (psnr, mae) = hdrkit_evaluate::mean_scores(&held);
     say(format!(
         "{:<40} {:>12} {:>10.2} {:>10.3}",
         "mean", "", psnr, mae
@@ -82,11 +76,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         "command": "check-stack",
         "merge": a.merge.name(),
         "calibration": if fixed.is_some() { "given" } else { method.name() },
-        "frames": held.iter().map(|h| json!({
-            "frame": h.frame, "name": h.name, "time": h.time,
-            "psnr_db": h.prediction.psnr_db, "mean_abs_code_error": h.prediction.mean_abs_code_error,
-            "values": h.prediction.values,
-        })).collect::<Vec<_>>(),
+        "frames": held,
         "mean_psnr_db": psnr,
         "mean_abs_code_error": mae,
     }));

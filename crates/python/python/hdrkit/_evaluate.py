@@ -55,18 +55,19 @@ def check_stack(
     robertson, mitsunaga; default auto) with the calibration options of :func:`hdrkit.calibrate`.
     """
     response = getattr(response, "response", response)
-    rows, merge, calibration = _hdrkit.check_stack(
+    report, merge, calibration = _hdrkit.check_stack(
         list(images), [float(t) for t in times], response, bits, channel_order, dict(options)
     )
-    keys = ("frame", "name", "time", "psnr_db", "mean_abs_code_error", "values")
-    frames = [dict(zip(keys, r)) for r in rows]
-    # The means as the CLI takes them (a plain sum in frame order over the count).
+    r = json.loads(report)
+    # JSON has no infinity: a perfect prediction's PSNR comes back as null.
+    inf = lambda v: math.inf if v is None else v  # noqa: E731
+    frames = [dict(f, psnr_db=inf(f["psnr_db"])) for f in r["frames"]]
     return CheckStack(
         merge=merge,
         calibration=calibration,
         frames=frames,
-        mean_psnr_db=sum(f["psnr_db"] for f in frames) / len(frames),
-        mean_abs_code_error=sum(f["mean_abs_code_error"] for f in frames) / len(frames),
+        mean_psnr_db=inf(r["mean_psnr_db"]),
+        mean_abs_code_error=r["mean_abs_code_error"],
     )
 
 

@@ -96,7 +96,7 @@ def deghost(
 def check_stack(
     images: Sequence[np.ndarray], times: Sequence[float], response: Optional[np.ndarray],
     bits: Optional[int], channel_order: str, options: dict[str, Any],
-) -> Tuple[list[Tuple[int, str, float, float, float, int]], str, str]: ...
+) -> Tuple[str, str, str]: ...
 def compare(
     reference: np.ndarray, test: np.ndarray, metrics: list[str], channel_order: str,
     options: dict[str, Any],
