@@ -491,7 +491,9 @@ mod tests {
             (back.kind, back.encoding.as_str(), back.bits),
             (c.kind, "log10", 10)
         );
-        assert!((back.fit.unwrap().a - c.fit.unwrap().a).abs() < 1e-12);
+        // Every number comes back with its bits (serde_json's float_roundtrip).
+        assert_eq!(back.fit, c.fit);
+        assert_eq!(back, c);
         let img =
             CodeImage::new(3, 1, 1, 10, hdrkit_core::CodeData::U16(vec![100, 497, 900])).unwrap();
         let (l, rep) = c.apply_codes(&img, 1.0).unwrap();
