@@ -11,6 +11,7 @@ pub enum CodeData {
 
 impl CodeData {
     /// The values, borrowed.
+    #[inline]
     pub fn as_slice(&self) -> CodeSlice<'_> {
         match self {
             CodeData::U8(v) => CodeSlice::U8(v),
@@ -154,6 +155,7 @@ impl<'a> CodeView<'a> {
         1usize << self.bits
     }
     /// The code values.
+    #[inline]
     pub fn data(&self) -> CodeSlice<'a> {
         self.data
     }
@@ -202,6 +204,7 @@ impl CodeImage {
     }
 
     /// The image, borrowed (what the merge reads).
+    #[inline]
     pub fn view(&self) -> CodeView<'_> {
         CodeView {
             width: self.width,

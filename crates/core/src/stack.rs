@@ -314,13 +314,14 @@ mod tests {
 
     #[test]
     fn a_borrowed_stack_is_checked_as_an_owned_one() {
-        let (a, b) = (vec![7u8; 4], vec![9u8; 6]);
-        let view = |data: &'static [u8], w, t, name: &'static str| FrameView {
-            image: CodeView::new(w, 2, 1, 8, crate::CodeSlice::U8(data)).unwrap(),
-            time: t,
-            name,
-        };
-        let (a, b): (&'static [u8], &'static [u8]) = (a.leak(), b.leak());
+        fn view<'a>(data: &'a [u8], w: usize, t: f64, name: &'a str) -> FrameView<'a> {
+            FrameView {
+                image: CodeView::new(w, 2, 1, 8, crate::CodeSlice::U8(data)).unwrap(),
+                time: t,
+                name,
+            }
+        }
+        let (a, b) = (&[7u8; 4][..], &[9u8; 6][..]);
         let e = StackView::new(vec![view(a, 2, 1.0, "a"), view(b, 3, 2.0, "b")]).unwrap_err();
         assert!(e.to_string().contains("b: image is 3x2"), "{e}");
         let e = StackView::new(vec![view(a, 2, 1.0, "a"), view(a, 2, 1.0, "c")]).unwrap_err();
