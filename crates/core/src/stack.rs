@@ -66,6 +66,24 @@ impl ExposureStack {
             .collect();
         ExposureStack::new(rest)
     }
+    /// The same frames with other exposure times (one per frame, in frame order), validated as
+    /// [`ExposureStack::new`] does; the codes are moved, not copied.
+    pub fn with_times(self, times: &[f64]) -> Result<ExposureStack> {
+        if times.len() != self.frames.len() {
+            return Err(CoreError::Stack(format!(
+                "{} exposure times for a stack of {} frames",
+                times.len(),
+                self.frames.len()
+            )));
+        }
+        let frames = self
+            .frames
+            .into_iter()
+            .zip(times)
+            .map(|(f, &time)| Frame { time, ..f })
+            .collect();
+        ExposureStack::new(frames)
+    }
     /// Number of frames.
     pub fn len(&self) -> usize {
         self.frames.len()

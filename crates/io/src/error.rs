@@ -140,18 +140,22 @@ pub(crate) fn no_panic<T>(
     what: &str,
     f: impl FnOnce() -> Result<T>,
 ) -> Result<T> {
-    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)) {
-        Ok(r) => r,
-        Err(payload) => {
-            let msg = payload
-                .downcast_ref::<&str>()
-                .map(|s| s.to_string())
-                .or_else(|| payload.downcast_ref::<String>().cloned())
-                .unwrap_or_else(|| "unknown panic".into());
-            Err(IoError::decode(
-                path,
-                format!("the {what} decoder failed on this file ({msg})"),
-            ))
-        }
-    }
+    catch_decoder_panic(f).unwrap_or_else(|msg| {
+        Err(IoError::decode(
+            path,
+            format!("the {what} decoder failed on this file ({msg})"),
+        ))
+    })
+}
+
+/// Runs `f` (a third-party decoder on untrusted bytes), returning the panic's message instead
+/// of unwinding through the caller: malformed input must give an error, never a crash.
+pub fn catch_decoder_panic<T>(f: impl FnOnce() -> T) -> std::result::Result<T, String> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).map_err(|payload| {
+        payload
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| payload.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "unknown panic".into())
+    })
 }

@@ -48,7 +48,7 @@ pub mod tiff_float;
 
 pub use atomic::{write_atomic, write_atomic_bytes, AtomicWriter, TempFile};
 pub use codes::{read_codes, write_codes, write_png8};
-pub use error::{IoError, Result};
+pub use error::{catch_decoder_panic, IoError, Result};
 pub use exif::{read_exif, ExifExposure};
 pub use exposures::{load_stack, parse_times, read_exposure_list, resolve_times};
 pub use mono::{

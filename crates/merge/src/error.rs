@@ -18,6 +18,9 @@ pub enum MergeError {
         /// What it applies to instead, and why.
         why: &'static str,
     },
+    /// Input that a stage cannot work from (the message says what and why).
+    #[error("{0}")]
+    Parameter(String),
 }
 
 /// Result alias for [`MergeError`].

@@ -14,6 +14,7 @@
 
 mod debevec;
 mod error;
+pub mod exposures;
 mod fallback;
 mod fastexp;
 mod lut;
@@ -26,9 +27,12 @@ mod rows;
 
 pub use debevec::{merge_debevec, merge_debevec_masked, MergeParams, MergeReport};
 pub use error::{MergeError, Result};
+pub use exposures::{estimate_exposures, EstimateOptions, ExposureEstimate};
 pub use fallback::clipping_mask;
 pub use mertens::{fuse_mertens, fuse_mertens_images, mertens_weights, MertensParams};
-pub use method::{merge, MergeKind, MergeMethod, MergeOptions, Merged, UncertaintyKind};
+pub use method::{
+    merge, to_relative, MergeKind, MergeMethod, MergeOptions, Merged, UncertaintyKind,
+};
 pub use noise::{
     leave_one_out, merge_noise_optimal, NoiseMerge, NoiseMergeParams, NoiseModel, NoiseSource,
 };

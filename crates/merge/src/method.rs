@@ -180,7 +180,7 @@ impl Merged {
 
 /// Variances `var` of the estimates `x` turned into relative errors `σ/x` in place (+∞ where
 /// `x` is not positive), in parallel.
-fn to_relative(var: &mut [f32], x: &[f32]) {
+pub fn to_relative(var: &mut [f32], x: &[f32]) {
     use rayon::prelude::*;
     const CHUNK: usize = 1 << 14;
     var.par_chunks_mut(CHUNK)
