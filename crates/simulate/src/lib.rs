@@ -7,6 +7,9 @@
 //!   their true inverse response in hdrkit's gauge ([`Curve::inverse_response`]).
 //! - [`Camera`]: exposure → shot and read noise → curve → quantisation, deterministic per seed and
 //!   independent of the thread count.
+//! - [`RawCamera`]: the camera as a Bayer RAW sensor — a linear-sRGB scene through colour
+//!   filters into [`hdrkit_raw::RawFrame`]s with their black and white levels, colour matrix and
+//!   exposure, and the true noise ([`RawNoise`]).
 //! - [`auto_times`]: exposure times that bracket a scene.
 //!
 //! This crate does no file I/O; the CLI reads and writes files.
@@ -29,6 +32,7 @@ mod bracket;
 mod camera;
 mod curve;
 mod error;
+mod raw;
 mod scene;
 pub mod texture;
 
@@ -36,4 +40,5 @@ pub use bracket::{auto_times, Bracketing, DEFAULT_EXPOSURES};
 pub use camera::{Camera, MAX_FULL_WELL};
 pub use curve::{Curve, FILMIC_DEFAULT_CONTRAST, FILMIC_GAMMA};
 pub use error::{Result, SimError};
+pub use raw::{RawCamera, RawNoise};
 pub use scene::{chart_patches, Patch, RenderSize, Scene, CHART_BACKGROUND};
