@@ -52,6 +52,24 @@ pub fn read_codes(path: &Path) -> Result<CodeImage> {
     dynamic_to_codes(path, img)
 }
 
+/// The width and height of a PNG, TIFF or JPEG, read from its header (no pixels decoded).
+pub fn image_dimensions(path: &Path) -> Result<(usize, usize)> {
+    let file = crate::inputs::open(path).map_err(|e| IoError::io(path, e))?;
+    let reader = image::ImageReader::new(std::io::BufReader::new(file))
+        .with_guessed_format()
+        .map_err(|e| IoError::io(path, e))?;
+    if reader.format().is_none() {
+        return Err(IoError::unsupported(
+            path,
+            "unsupported or unrecognised image format (expected PNG, TIFF or JPEG)",
+        ));
+    }
+    let (w, h) = no_panic(path, "image", || {
+        reader.into_dimensions().map_err(|e| image_error(path, e))
+    })?;
+    Ok((w as usize, h as usize))
+}
+
 /// A JPEG's last scan must be followed by its end-of-image marker. The decoder fills a cut-off
 /// scan with grey and reports success, which would merge made-up pixels; inside entropy-coded
 /// data 0xFF is always stuffed, so an `FF D9` after the last start-of-scan (`FF DA`) can only be

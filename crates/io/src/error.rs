@@ -148,10 +148,31 @@ pub(crate) fn no_panic<T>(
     })
 }
 
+/// Decoders running inside [`catch_decoder_panic`] (a count: they may run on several threads,
+/// and a decoder's own worker threads are not the caller's).
+static DECODING: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+/// Installs a panic hook that stays silent while a decoder runs inside
+/// [`catch_decoder_panic`] (its panic becomes an error message naming the file; the default
+/// hook would also print "thread … panicked at" over it) and otherwise prints as before. For
+/// programs; call it once at start-up.
+pub fn quiet_decoder_panics() {
+    let previous = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        if DECODING.load(std::sync::atomic::Ordering::SeqCst) == 0 {
+            previous(info);
+        }
+    }));
+}
+
 /// Runs `f` (a third-party decoder on untrusted bytes), returning the panic's message instead
 /// of unwinding through the caller: malformed input must give an error, never a crash.
 pub fn catch_decoder_panic<T>(f: impl FnOnce() -> T) -> std::result::Result<T, String> {
-    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).map_err(|payload| {
+    use std::sync::atomic::Ordering;
+    DECODING.fetch_add(1, Ordering::SeqCst);
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
+    DECODING.fetch_sub(1, Ordering::SeqCst);
+    result.map_err(|payload| {
         payload
             .downcast_ref::<&str>()
             .map(|s| s.to_string())

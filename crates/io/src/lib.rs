@@ -30,6 +30,7 @@
 #![forbid(unsafe_code)]
 
 mod atomic;
+pub mod brackets;
 mod codes;
 mod color;
 pub mod csv;
@@ -47,16 +48,17 @@ pub mod rgbe;
 pub mod tiff_float;
 
 pub use atomic::{write_atomic, write_atomic_bytes, AtomicWriter, TempFile};
-pub use codes::{read_codes, write_codes, write_png8};
-pub use error::{catch_decoder_panic, IoError, Result};
-pub use exif::{read_exif, ExifExposure};
+pub use codes::{image_dimensions, read_codes, write_codes, write_png8};
+pub use error::{catch_decoder_panic, quiet_decoder_panics, IoError, Result};
+pub use exif::{exif_time_seconds, exif_time_text, read_exif, ExifExposure};
 pub use exposures::{load_stack, parse_times, read_exposure_list, resolve_times};
 pub use mono::{
     decode_raw, is_raw_path, raw_bytes_per_sample, read_angle_set, read_mosaic, read_raw,
     read_raw_with, write_raw, MosaicFormat,
 };
 pub use outputs::{
-    abort_outputs, check_output, check_outputs, create_output_dir, OutputTransaction,
+    abort_outputs, check_output, check_outputs, checkpoint_outputs, create_output_dir,
+    discard_staged_outputs, OutputTransaction,
 };
 pub use radiance::{
     check_radiance_output, ensure_finite, read_radiance, write_radiance, write_radiance_with,

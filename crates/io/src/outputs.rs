@@ -318,6 +318,39 @@ impl Drop for OutputTransaction {
     }
 }
 
+/// Renames the outputs staged so far into place and keeps the transaction open (its folders
+/// are kept too): for a command made of independent jobs, such as a batch of brackets, whose
+/// finished jobs must survive a later job's failure. Outside a transaction, nothing to do.
+pub fn checkpoint_outputs() -> Result<()> {
+    let staged = with_state(|s| match s.staged.as_mut() {
+        Some(list) => {
+            s.created.clear();
+            std::mem::take(list)
+        }
+        None => Vec::new(),
+    });
+    let mut result = Ok(());
+    for (temp, dest) in staged {
+        if result.is_ok() {
+            result = fs::rename(&temp, &dest).map_err(|e| IoError::io(&dest, e));
+        }
+        if result.is_err() {
+            let _ = fs::remove_file(&temp);
+        }
+    }
+    result
+}
+
+/// Removes the outputs staged since the last [`checkpoint_outputs`] (a failed job's) and keeps
+/// the transaction open.
+pub fn discard_staged_outputs() {
+    let staged = with_state(|s| s.staged.as_mut().map(std::mem::take).unwrap_or_default());
+    for (temp, dest) in staged {
+        let _ = fs::remove_file(&temp);
+        with_state(|s| s.written.retain(|w| w != &dest));
+    }
+}
+
 /// Ends the open transaction's bookkeeping, returning its staged files and created folders.
 fn take_staged() -> (Vec<(PathBuf, PathBuf)>, Vec<PathBuf>) {
     with_state(|s| {
