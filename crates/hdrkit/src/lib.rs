@@ -11,6 +11,7 @@
 //! | calibrate | [`calibrate`] | Debevec–Malik, Robertson and Mitsunaga–Nayar response recovery behind one entry ([`calibrate::calibrate`]), the automatic choice by held-out prediction ([`calibrate::calibrate_auto`]), sample selection, physical validity |
 //! | merge | [`merge`] | noise-optimal (the default), Debevec and Robertson merges behind one entry ([`merge::merge`]), fused passes with lookup tables; Mertens exposure fusion |
 //! | align | [`align`] | median-threshold-bitmap alignment, ghost masks |
+//! | camera RAW | [`raw`] | RAW files (feature `raw`: rawler, LGPL-2.1), the noise-optimal merge on the CFA, demosaicing, white balance and colour matrices, DNG output, exposure estimation |
 //! | tone map | [`tonemap`] | nine operators — Reinhard 2002 global and local, Reinhard–Devlin 2005, Drago 2003, Mantiuk 2006, the retina model, CLAHE, plain exposure, min–max gamma — and sRGB/gamma encoding |
 //! | evaluate | [`evaluate`] | re-exposure, leave-one-out exposure prediction, the image comparison protocol |
 //! | photometric | [`photometric`] | sensor encodings, ND/mixed exposures, absolute cd/m² scale, log/linear/gamma fits, calibration files |
@@ -63,6 +64,7 @@ pub use hdrkit_merge as merge;
 pub use hdrkit_metrics as metrics;
 pub use hdrkit_photometric as photometric;
 pub use hdrkit_polar as polar;
+pub use hdrkit_raw as raw;
 pub use hdrkit_repro as repro;
 pub use hdrkit_simulate as simulate;
 pub use hdrkit_stereo as stereo;

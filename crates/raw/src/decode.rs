@@ -14,7 +14,7 @@
 use std::path::Path;
 
 use crate::error::{RawError, Result};
-use crate::frame::RawFrame;
+use crate::frame::{RawFrame, RawInfo};
 
 /// File extensions (lower case) of camera RAW formats. Headerless `.raw` mosaics are not among
 /// them (hdrkit reads those with an explicit size, see `hdrkit_io::read_mosaic`).
@@ -45,7 +45,7 @@ pub fn read_raw_file(path: &Path) -> Result<RawFrame> {
     {
         let bytes =
             hdrkit_io::inputs::read(path).map_err(|e| RawError::file(path, e.to_string()))?;
-        let frame = hdrkit_io::catch_decoder_panic(|| with_rawler::decode(&bytes))
+        let frame = hdrkit_io::catch_decoder_panic(|| with_rawler::decode(&bytes, false))
             .map_err(|msg| {
                 RawError::file(path, format!("the RAW decoder failed on this file ({msg})"))
             })?
@@ -65,6 +65,38 @@ pub fn read_raw_file(path: &Path) -> Result<RawFrame> {
     }
 }
 
+/// What a RAW file says about a shot without its pixels: the metadata, and the visible size
+/// where the file's layout gives it (`None` when the image data cannot be read: a cut-off file
+/// still says when it was taken).
+#[derive(Clone, Debug, PartialEq)]
+pub struct RawShotInfo {
+    /// Camera, exposure and colour metadata.
+    pub info: RawInfo,
+    /// Visible width and height, pixels.
+    pub size: Option<(usize, usize)>,
+}
+
+/// Reads a RAW file's [`RawShotInfo`] (for grouping shots before the work).
+pub fn read_raw_info(path: &Path) -> Result<RawShotInfo> {
+    #[cfg(feature = "rawler")]
+    {
+        let bytes =
+            hdrkit_io::inputs::read(path).map_err(|e| RawError::file(path, e.to_string()))?;
+        hdrkit_io::catch_decoder_panic(|| with_rawler::shot_info(&bytes))
+            .map_err(|msg| {
+                RawError::file(path, format!("the RAW decoder failed on this file ({msg})"))
+            })?
+            .map_err(|msg| RawError::file(path, msg))
+    }
+    #[cfg(not(feature = "rawler"))]
+    {
+        read_raw_file(path).map(|f| RawShotInfo {
+            info: f.info,
+            size: Some((f.width, f.height)),
+        })
+    }
+}
+
 #[cfg(feature = "rawler")]
 mod with_rawler {
     use rawler::decoders::RawDecodeParams;
@@ -79,14 +111,64 @@ mod with_rawler {
         (r.d != 0 && r.n != 0).then(|| f64::from(r.n) / f64::from(r.d))
     }
 
-    /// Decodes `bytes`; errors are messages (the caller names the file).
-    pub(super) fn decode(bytes: &[u8]) -> std::result::Result<RawFrame, String> {
+    /// The shot's metadata, with the size where the layout can be read.
+    pub(super) fn shot_info(bytes: &[u8]) -> std::result::Result<super::RawShotInfo, String> {
+        match decode(bytes, true) {
+            Ok(f) => Ok(super::RawShotInfo {
+                size: Some((f.width, f.height)),
+                info: f.info,
+            }),
+            Err(_) => {
+                let src = RawSource::new_from_slice(bytes);
+                let decoder = rawler::get_decoder(&src)
+                    .map_err(|e| format!("not a camera RAW file this build can decode ({e})"))?;
+                let meta = decoder
+                    .raw_metadata(&src, &RawDecodeParams::default())
+                    .map_err(|e| format!("cannot read the RAW metadata ({e})"))?;
+                Ok(super::RawShotInfo {
+                    info: info_of(&meta, None, None),
+                    size: None,
+                })
+            }
+        }
+    }
+
+    /// The metadata hdrkit keeps, from rawler's (the make and model as the image states them,
+    /// the colour matrix from the decoded image where there is one).
+    fn info_of(
+        meta: &rawler::decoders::RawMetadata,
+        image: Option<&rawler::RawImage>,
+        neutral: Option<[f64; 3]>,
+    ) -> RawInfo {
+        let exif = &meta.exif;
+        let iso = exif
+            .iso_speed_ratings
+            .map(f64::from)
+            .or(exif.iso_speed.map(f64::from))
+            .filter(|&v| v > 0.0);
+        RawInfo {
+            make: image.map_or_else(|| meta.make.clone(), |i| i.make.clone()),
+            model: image.map_or_else(|| meta.model.clone(), |i| i.model.clone()),
+            exposure_time_s: exif.exposure_time.as_ref().and_then(ratio),
+            f_number: exif.fnumber.as_ref().and_then(ratio),
+            iso,
+            capture_time_s: exif.date_time_original.as_deref().and_then(|t| {
+                hdrkit_io::exif_time_seconds(t, exif.sub_sec_time_original.as_deref())
+            }),
+            xyz_to_camera: image.and_then(colour_matrix),
+            as_shot_neutral: neutral,
+        }
+    }
+
+    /// Decodes `bytes` (only the metadata and geometry when `dummy`: the frame's data is then
+    /// empty); errors are messages (the caller names the file).
+    pub(super) fn decode(bytes: &[u8], dummy: bool) -> std::result::Result<RawFrame, String> {
         let src = RawSource::new_from_slice(bytes);
         let decoder = rawler::get_decoder(&src)
             .map_err(|e| format!("not a camera RAW file this build can decode ({e})"))?;
         let params = RawDecodeParams::default();
         let image = decoder
-            .raw_image(&src, &params, false)
+            .raw_image(&src, &params, dummy)
             .map_err(|e| format!("cannot decode the RAW image ({e})"))?;
         let meta = decoder
             .raw_metadata(&src, &params)
@@ -121,7 +203,9 @@ mod with_rawler {
                 cfa.width, cfa.height, cfa.name
             ));
         }
+        let empty = Vec::new();
         let data = match &image.data {
+            _ if dummy => &empty,
             RawImageData::Integer(v) => v,
             RawImageData::Float(_) => {
                 return Err(
@@ -132,7 +216,7 @@ mod with_rawler {
             }
         };
         let (full_w, full_h) = (image.width, image.height);
-        if data.len() < full_w * full_h {
+        if !dummy && data.len() < full_w * full_h {
             return Err(format!(
                 "the decoder returned {} values for a {full_w}×{full_h} image",
                 data.len()
@@ -168,16 +252,12 @@ mod with_rawler {
             .copied()
             .min()
             .ok_or("the file gives no white level")? as f32;
-        let mut visible = Vec::with_capacity(w * h);
-        for y in y0..y0 + h {
-            visible.extend_from_slice(&data[y * full_w + x0..y * full_w + x0 + w]);
+        let mut visible = Vec::with_capacity(if dummy { 0 } else { w * h });
+        if !dummy {
+            for y in y0..y0 + h {
+                visible.extend_from_slice(&data[y * full_w + x0..y * full_w + x0 + w]);
+            }
         }
-        let exif = &meta.exif;
-        let iso = exif
-            .iso_speed_ratings
-            .map(f64::from)
-            .or(exif.iso_speed.map(f64::from))
-            .filter(|&v| v > 0.0);
         let neutral = {
             let wb = image.wb_coeffs;
             (wb[..3].iter().all(|&c| c.is_finite() && c > 0.0)).then(|| {
@@ -188,15 +268,7 @@ mod with_rawler {
                 ]
             })
         };
-        let info = RawInfo {
-            make: image.make.clone(),
-            model: image.model.clone(),
-            exposure_time_s: exif.exposure_time.as_ref().and_then(ratio),
-            f_number: exif.fnumber.as_ref().and_then(ratio),
-            iso,
-            xyz_to_camera: colour_matrix(&image),
-            as_shot_neutral: neutral,
-        };
+        let info = info_of(&meta, Some(&image), neutral);
         Ok(RawFrame {
             width: w,
             height: h,

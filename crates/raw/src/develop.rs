@@ -63,6 +63,18 @@ pub struct Developed {
     pub cfa: Option<RawMerged>,
 }
 
+impl Developed {
+    /// The uncertainty of every value as `kind`: the variance, or the relative standard error
+    /// σ/x (+∞ where the estimate is not positive or every frame clipped).
+    pub fn uncertainty(&self, kind: hdrkit_merge::UncertaintyKind) -> Radiance {
+        let mut map = self.variance.clone();
+        if kind == hdrkit_merge::UncertaintyKind::Relative {
+            hdrkit_merge::to_relative(map.data_mut(), self.radiance.data());
+        }
+        map
+    }
+}
+
 /// Merges and develops a RAW bracket. `progress(done, total)` follows the merge.
 pub fn develop_bracket(
     frames: &[RawFrame],

@@ -112,6 +112,8 @@ mod tags {
     pub const EXPOSURE_TIME: u16 = 33434;
     pub const F_NUMBER: u16 = 33437;
     pub const ISO_SPEED_RATINGS: u16 = 34855;
+    pub const DATE_TIME_ORIGINAL: u16 = 36867;
+    pub const SUB_SEC_TIME_ORIGINAL: u16 = 37521;
     pub const DNG_VERSION: u16 = 50706;
     pub const DNG_BACKWARD_VERSION: u16 = 50707;
     pub const UNIQUE_CAMERA_MODEL: u16 = 50708;
@@ -167,6 +169,8 @@ struct Metadata {
     exposure_time: Option<Rational>,
     f_number: Option<Rational>,
     iso: Option<u16>,
+    /// EXIF `DateTimeOriginal` and `SubSecTimeOriginal`.
+    captured: Option<(String, String)>,
 }
 
 impl Metadata {
@@ -302,11 +306,18 @@ impl Metadata {
             exposure_time,
             f_number,
             iso,
+            captured: info
+                .capture_time_s
+                .filter(|t| t.is_finite() && *t >= 0.0)
+                .map(hdrkit_io::exif_time_text),
         })
     }
 
     fn has_exposure(&self) -> bool {
-        self.exposure_time.is_some() || self.f_number.is_some() || self.iso.is_some()
+        self.exposure_time.is_some()
+            || self.f_number.is_some()
+            || self.iso.is_some()
+            || self.captured.is_some()
     }
 
     fn write_exposure<W: Write + Seek, K: TiffKind>(
@@ -321,6 +332,10 @@ impl Metadata {
         }
         if let Some(iso) = self.iso {
             dir.write_tag(Tag::Unknown(tags::ISO_SPEED_RATINGS), iso)?;
+        }
+        if let Some((when, sub)) = &self.captured {
+            dir.write_tag(Tag::Unknown(tags::DATE_TIME_ORIGINAL), when.as_str())?;
+            dir.write_tag(Tag::Unknown(tags::SUB_SEC_TIME_ORIGINAL), sub.as_str())?;
         }
         Ok(())
     }
@@ -449,6 +464,7 @@ mod tests {
             exposure_time_s: Some(1.0 / 250.0),
             f_number: Some(2.8),
             iso: Some(400.0),
+            capture_time_s: None,
             xyz_to_camera: Some([
                 [0.6722, -0.0635, -0.0963],
                 [-0.4287, 1.2460, 0.2028],

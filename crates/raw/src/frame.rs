@@ -162,6 +162,9 @@ pub struct RawInfo {
     pub f_number: Option<f64>,
     /// ISO speed.
     pub iso: Option<f64>,
+    /// When the shot was taken: seconds since 1970 of the camera's clock (EXIF
+    /// `DateTimeOriginal` and `SubSecTimeOriginal`; no time zone).
+    pub capture_time_s: Option<f64>,
     /// The DNG `ColorMatrix` for a D65 illuminant (or the only one given): XYZ to camera
     /// (reference camera space), rows red, green, blue.
     pub xyz_to_camera: Option<[[f64; 3]; 3]>,

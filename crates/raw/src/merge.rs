@@ -130,6 +130,26 @@ pub struct RawMerged {
     pub report: RawMergeReport,
 }
 
+impl RawMerged {
+    /// The uncertainty of every site as `kind` (one channel): the variance, or the relative
+    /// standard error σ/x (+∞ where the estimate is not positive or every frame clipped).
+    pub fn uncertainty(
+        &self,
+        kind: hdrkit_merge::UncertaintyKind,
+    ) -> Result<hdrkit_core::Radiance> {
+        let mut map = self.variance.clone();
+        if kind == hdrkit_merge::UncertaintyKind::Relative {
+            hdrkit_merge::to_relative(&mut map, &self.radiance);
+        }
+        Ok(hdrkit_core::Radiance::from_vec(
+            self.width,
+            self.height,
+            1,
+            map,
+        )?)
+    }
+}
+
 /// Per frame, what the kernel needs.
 pub(crate) struct FrameLevels {
     /// Relative exposure.

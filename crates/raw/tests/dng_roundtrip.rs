@@ -21,6 +21,7 @@ fn info() -> RawInfo {
             [-0.3994, 1.1672, 0.2603],
             [-0.0693, 0.1645, 0.6021],
         ]),
+        capture_time_s: Some(1_798_000_000.25),
         as_shot_neutral: Some([0.4721, 1.0, 0.7395]),
     }
 }
@@ -71,6 +72,12 @@ fn decode(bytes: &[u8], image: &DngImage<'_>) -> RawImageData {
     assert_eq!(ratio(meta.exif.exposure_time), info.exposure_time_s);
     assert_eq!(ratio(meta.exif.fnumber), info.f_number);
     assert_eq!(meta.exif.iso_speed_ratings.map(f64::from), info.iso);
+    // The capture time, to the millisecond, through DateTimeOriginal and SubSecTimeOriginal.
+    let when =
+        meta.exif.date_time_original.as_deref().and_then(|t| {
+            hdrkit_io::exif_time_seconds(t, meta.exif.sub_sec_time_original.as_deref())
+        });
+    assert_eq!(when, info.capture_time_s);
     raw.data
 }
 

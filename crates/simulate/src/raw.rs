@@ -228,6 +228,7 @@ impl RawCamera {
             exposure_time_s: Some(time),
             f_number: Some(self.f_number),
             iso: Some(self.iso),
+            capture_time_s: None,
             xyz_to_camera: Some(mul3(m, &srgb_from_xyz)),
             as_shot_neutral: Some(m.map(|r| r.iter().sum())),
         }
