@@ -7,7 +7,8 @@
 //! record unclipped and that lies in the well-exposed range gives a log ratio `ln(b/a)` of the
 //! linear values. "Well exposed" is judged from the *other* frame: a sample counts when b says a
 //! is above the range's floor (`b ≥ ρ·low`) and a says b is below its ceiling (`a ≤ high/ρ`), ρ
-//! the pair's ratio (from the nominal times, then re-estimated). Judged from a frame's own value,
+//! the pair's ratio (first estimated from the samples each frame itself records well, so the
+//! nominal times, however far off, do not choose the samples). Judged from a frame's own value,
 //! the cut would keep exactly the samples whose noise pushed them inside — at 8 bits a bias of
 //! several per cent in the ratio. The pair's ratio is the mean of the log ratios within 3 robust
 //! standard deviations (1.4826 × the median absolute deviation) of their densest value — moving
@@ -84,7 +85,7 @@ pub struct ExposureEstimate {
 /// Estimates exposures from `samples` samples of each frame: `sample(frame, k)` is the frame's
 /// linear value at sample `k` if it is recorded (positive and not clipped), else `None`;
 /// `band(k)` is the well-exposed range `(low, high)` of sample k's channel in the same linear
-/// units. `nominal` gives one time per frame (the gauge, the pairing order and the first ratios).
+/// units. `nominal` gives one time per frame (the gauge and the pairing order).
 pub fn estimate_from_samples(
     nominal: &[f64],
     samples: usize,
@@ -109,17 +110,23 @@ pub fn estimate_from_samples(
     let mut pairs = Vec::new();
     for (pos, &a) in order.iter().enumerate() {
         for &b in order.iter().skip(pos + 1).take(opts.reach.max(1)) {
-            let mut rho = nominal[b] / nominal[a];
+            let mut rho = 0.0;
             let mut found = None;
-            // The ratio decides which samples count: twice, from the nominal one.
-            for _ in 0..2 {
+            // A first ratio from the samples each frame itself records well (independent of the
+            // nominal times, which may be far off), then twice with the other frame judging.
+            for pass in 0..3 {
                 let mut logs: Vec<f64> = (0..samples)
                     .into_par_iter()
                     .step_by(stride)
                     .filter_map(|k| {
                         let (va, vb) = (sample(a, k)?, sample(b, k)?);
                         let (low, high) = band(k);
-                        (vb >= rho * low && va * rho <= high).then(|| (vb / va).ln())
+                        let inside = if pass == 0 {
+                            va >= low && vb <= high
+                        } else {
+                            vb >= rho * low && va * rho <= high
+                        };
+                        inside.then(|| (vb / va).ln())
                     })
                     .filter(|r| r.is_finite())
                     .collect();
@@ -270,19 +277,38 @@ fn solve(nominal: &[f64], pairs: &[PairRatio]) -> Result<Vec<f64>> {
             nominal[i]
         )));
     }
+    // Every frame must be linked to the first through measured pairs.
+    let mut reached = vec![false; n];
+    let mut todo = vec![0usize];
+    reached[0] = true;
+    while let Some(i) = todo.pop() {
+        for p in pairs.iter().filter(|p| p.a == i || p.b == i) {
+            let j = if p.a == i { p.b } else { p.a };
+            if !reached[j] {
+                reached[j] = true;
+                todo.push(j);
+            }
+        }
+    }
+    if let Some(j) = reached.iter().position(|r| !r) {
+        return Err(MergeError::Parameter(format!(
+            "the bracket splits in two: no frame exposed like frame {} ({} s) shares enough \
+             well-exposed pixels with one exposed like frame 1 ({} s) to relate their exposures",
+            j + 1,
+            nominal[j],
+            nominal[0]
+        )));
+    }
     // Gauge Σ l = Σ ln t_nominal: solve (L + s·11ᵀ) l = rhs + s·S·1, s the mean diagonal (so
     // the gauge row is on the scale of the others).
     let s = (0..n).map(|i| m[i][i]).sum::<f64>() / n as f64;
     let total: f64 = nominal.iter().map(|t| t.ln()).sum();
     let a = nalgebra::DMatrix::from_fn(n, n, |i, j| m[i][j] + s);
     let b = nalgebra::DVector::from_fn(n, |i, _| rhs[i] + s * total);
-    let l = a.lu().solve(&b).ok_or_else(|| {
-        MergeError::Parameter(
-            "the frames' overlaps do not connect the bracket: its exposures cannot be estimated \
-             from the pixels"
-                .into(),
-        )
-    })?;
+    let l = a
+        .lu()
+        .solve(&b)
+        .ok_or_else(|| MergeError::Parameter("the exposures' equations are singular".into()))?;
     Ok(l.iter().map(|v| v.exp()).collect())
 }
 
