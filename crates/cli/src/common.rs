@@ -522,12 +522,13 @@ pub fn is_picture_file(p: &Path) -> bool {
 #[derive(ClapArgs, Clone, Debug)]
 pub struct CameraArgs {
     /// Response curve: linear, srgb, gamma[:G], filmic[:C], or a response CSV file (inverse
-    /// table). Default: srgb (`--curve linear` for the stereo seed's cameras).
+    /// table). Default: srgb (`--curve linear` for the stereo seed's cameras; `simulate --format
+    /// dng` has a linear sensor and takes no --curve).
     #[arg(long)]
     pub curve: Option<String>,
-    /// Bits per code (1..16).
-    #[arg(long, default_value_t = hdrkit_simulate::Camera::default().bits)]
-    pub bits: u8,
+    /// Bits per code, 1..16. Default: 8 (`simulate --format dng`: 14, within 10..16).
+    #[arg(long)]
+    pub bits: Option<u8>,
     /// Full-well capacity in electrons (sets shot noise); 0 renders without noise.
     #[arg(long, default_value_t = hdrkit_simulate::Camera::default().full_well_electrons)]
     pub full_well: f64,
@@ -543,8 +544,18 @@ pub struct CameraArgs {
 }
 
 impl CameraArgs {
-    /// The camera, with `default_curve` when --curve is not given; validated.
+    /// The camera, with `default_curve` when --curve is not given and 8 bits when --bits is not
+    /// given; validated.
     pub fn camera(&self, default_curve: &str) -> Result<hdrkit_simulate::Camera> {
+        self.camera_with(default_curve, hdrkit_simulate::Camera::default().bits)
+    }
+
+    /// [`CameraArgs::camera`] with `default_bits` when --bits is not given.
+    pub fn camera_with(
+        &self,
+        default_curve: &str,
+        default_bits: u8,
+    ) -> Result<hdrkit_simulate::Camera> {
         use hdrkit_simulate::{Camera, Curve};
         let spec = self.curve.as_deref().unwrap_or(default_curve);
         let curve = if Path::new(spec).is_file() {
@@ -554,7 +565,7 @@ impl CameraArgs {
         };
         let camera = Camera {
             curve,
-            bits: self.bits,
+            bits: self.bits.unwrap_or(default_bits),
             full_well_electrons: self.full_well,
             shot_noise: !self.no_shot_noise,
             read_noise_electrons: self.read_noise,

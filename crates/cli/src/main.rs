@@ -55,6 +55,7 @@ struct Cli {
 enum Command {
     Calibrate(cmd::calibrate::Args),
     Merge(cmd::merge::Args),
+    Batch(cmd::batch::Args),
     Tonemap(cmd::tonemap::Args),
     Compare(cmd::compare::Args),
     Picture(cmd::picture::Args),
@@ -74,6 +75,8 @@ enum Command {
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
+    // A decoder's panic on a hostile file is reported as an error naming the file.
+    hdrkit_io::quiet_decoder_panics();
     let current = hdrkit_core::limits::Limits::current();
     let limits = hdrkit_core::limits::Limits {
         max_pixels: cli.max_pixels.unwrap_or(current.max_pixels),
@@ -116,6 +119,7 @@ fn main() -> std::process::ExitCode {
     let result = match cli.command {
         Command::Calibrate(a) => cmd::calibrate::run(&ctx, a),
         Command::Merge(a) => cmd::merge::run(&ctx, a),
+        Command::Batch(a) => cmd::batch::run(&ctx, a),
         Command::Tonemap(a) => cmd::tonemap::run(&ctx, a),
         Command::Compare(a) => cmd::compare::run(&ctx, a),
         Command::Picture(a) => cmd::picture::run(&ctx, a),

@@ -22,7 +22,16 @@ fn ms(t: Instant) -> f64 {
 /// exposure's estimate (an upper or lower bound), are counted in the report and can be drawn
 /// with --mask.
 ///
+/// Camera RAW files (CR2, CR3, NEF, ARW, RAF, ORF, RW2, DNG, ...) are merged as the linear
+/// sensor they are: black level subtracted, each frame's clip point found, the noise-optimal
+/// merge on the colour filter array with a noise model fitted to the bracket, then
+/// demosaicing, white balance and the camera's colour matrix into scene-linear sRGB (or XYZ, or
+/// the camera's channels); times, ISO and f-number from the files. `-o scene.dng` keeps the
+/// merged CFA as a floating-point DNG for a RAW developer.
+///
 /// Example: hdrkit merge --response response.csv --times 1/30,1/8,1/2,2 a.jpg b.jpg c.jpg d.jpg -o out.exr
+///
+/// Example: hdrkit merge a.CR2 b.CR2 c.CR2 -o scene.exr
 #[derive(ClapArgs, Debug)]
 pub struct Args {
     /// Merge method: noise-optimal (the default: inverse-variance weights from a noise model
@@ -56,6 +65,14 @@ pub struct Args {
     /// exposure beyond their noise are not merged there (see hdrkit-align's ghost_masks).
     #[arg(long)]
     pub deghost: bool,
+    /// Estimate the exposures from the pixels instead of trusting the recorded times (Hanji et
+    /// al. 2023: each pair of frames' ratio from the samples both expose well, outliers
+    /// rejected, one least-squares solve; the geometric mean of the recorded times is kept). For
+    /// images without --response the response is recovered with the recorded times, the
+    /// exposures estimated through it, and the response recovered again with those. Reported
+    /// beside the recorded times.
+    #[arg(long)]
+    pub estimate_exposures: bool,
     /// Also write a PNG marking pixels clipped in every exposure (255 clipped high, 128 black).
     #[arg(long, value_name = "PNG")]
     pub mask: Option<PathBuf>,
@@ -73,7 +90,10 @@ pub struct Args {
     pub calib: CalibArgs,
     #[command(flatten)]
     pub stack: StackArgs,
-    /// Output radiance map; the format follows the extension (mertens: also .png).
+    #[command(flatten)]
+    pub raw: crate::cmd::merge_raw::RawArgs,
+    /// Output radiance map; the format follows the extension (mertens: also .png; RAW inputs:
+    /// also .dng, the merged CFA as a floating-point DNG).
     #[arg(short, long, value_name = "out.{hdr,exr,pfm,tiff}")]
     pub output: PathBuf,
 }
@@ -129,6 +149,20 @@ pub fn merge_method(options: &MergeOptions) -> Result<MergeMethod> {
     })
 }
 
+/// Prints the estimated exposures beside the recorded ones.
+pub fn say_exposures(est: &hdrkit_merge::ExposureEstimate) {
+    let cells: Vec<String> = est
+        .nominal_s
+        .iter()
+        .zip(&est.estimated_s)
+        .map(|(n, e)| format!("{n:.4e} → {e:.4e} s ({:+.1} %)", (e / n - 1.0) * 100.0))
+        .collect();
+    say(format!(
+        "exposures from the pixels (recorded → estimated): {}",
+        cells.join(", ")
+    ));
+}
+
 /// Exposure fusion: the frames need no times (EXIF or --times are used only to order them).
 fn run_mertens(ctx: &Ctx, a: &Args) -> Result<()> {
     let picture = crate::common::is_png(&a.output);
@@ -140,8 +174,16 @@ fn run_mertens(ctx: &Ctx, a: &Args) -> Result<()> {
             Format::Radiance
         },
     );
-    if a.response.is_some() || a.uncertainty.is_some() || a.mask.is_some() || a.deghost {
-        anyhow::bail!("--response, --uncertainty, --mask and --deghost do not apply to mertens");
+    if a.response.is_some()
+        || a.uncertainty.is_some()
+        || a.mask.is_some()
+        || a.deghost
+        || a.estimate_exposures
+    {
+        anyhow::bail!(
+            "--response, --uncertainty, --mask, --deghost and --estimate-exposures do not apply \
+             to mertens"
+        );
     }
     let clock = Instant::now();
     let untimed = a.stack.times.is_none() && a.stack.exposures.is_none();
@@ -199,6 +241,10 @@ fn run_mertens(ctx: &Ctx, a: &Args) -> Result<()> {
 }
 
 pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
+    if crate::cmd::merge_raw::inputs_are_raw(&a)? {
+        return crate::cmd::merge_raw::run(ctx, &a);
+    }
+    a.raw.refuse_for_codes()?;
     hdrkit_io::WriteOptions { exr_half: a.half }.check(&a.output)?;
     let kind = match a.method {
         Method::Mertens => return run_mertens(ctx, &a),
@@ -264,6 +310,30 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
             let (r, rep) = calibrate(&stack, &a.calib, method)?;
             (r, Some(rep))
         }
+    };
+    let (stack, response, calibration, exposures) = if a.estimate_exposures {
+        let est = hdrkit_merge::estimate_exposures(
+            &stack,
+            &response,
+            &hdrkit_merge::EstimateOptions::default(),
+        )?;
+        say_exposures(&est);
+        let stack = stack.with_times(&est.estimated_s)?;
+        // A response recovered from this stack was fitted to the recorded times: again.
+        let (response, calibration) = match calibration {
+            Some(_) => {
+                let method = match &a.calib.calibration {
+                    CalibrationArg::Method(m) => *m,
+                    CalibrationArg::File(_) => hdrkit_calibrate::MethodKind::Auto,
+                };
+                let (r, rep) = calibrate(&stack, &a.calib, method)?;
+                (r, Some(rep))
+            }
+            None => (response, None),
+        };
+        (stack, response, calibration, Some(est))
+    } else {
+        (stack, response, calibration, None)
     };
     let calibrate_ms = ms(clock);
     let ghosts = if a.deghost {
@@ -346,6 +416,7 @@ pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
         "noise_model": merged.noise_model,
         "deghost": ghosts.as_ref().map(|g| json!({ "reference": g.reference, "rejected_pixels": g.rejected_pixels })),
         "calibration": calibration,
+        "exposures": exposures,
         "photometric": photometric_report,
         "threads": rayon::current_num_threads(),
         "timing_ms": { "decode": decode_ms, "calibrate": calibrate_ms, "merge": merge_ms, "write": write_ms },

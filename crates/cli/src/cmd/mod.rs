@@ -1,5 +1,6 @@
 //! One module per subcommand.
 
+pub mod batch;
 pub mod bench;
 pub mod calibrate;
 pub mod capture;
@@ -9,6 +10,7 @@ pub mod convert;
 pub mod demo;
 pub mod info;
 pub mod merge;
+pub mod merge_raw;
 pub mod photometric;
 pub mod picture;
 pub mod polar;
