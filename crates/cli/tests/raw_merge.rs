@@ -209,3 +209,15 @@ fn bad_raw_brackets_fail_with_the_reason() {
     );
     let _ = sim;
 }
+
+#[test]
+fn info_describes_a_raw_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let (_, frames) = dng_bracket(dir.path());
+    let j = ok_json(&hdrkit(&["--json", "info", &frames[2]], dir.path()));
+    assert_eq!(j["kind"], "camera raw");
+    assert_eq!(j["bayer"], "RGGB");
+    assert_eq!(j["width"], 96);
+    assert_eq!(j["white_level"], 16383.0);
+    assert!((j["exposure_time_s"].as_f64().unwrap() - 0.25).abs() < 1e-12);
+}

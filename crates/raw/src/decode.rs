@@ -65,15 +65,42 @@ pub fn read_raw_file(path: &Path) -> Result<RawFrame> {
     }
 }
 
-/// What a RAW file says about a shot without its pixels: the metadata, and the visible size
-/// where the file's layout gives it (`None` when the image data cannot be read: a cut-off file
-/// still says when it was taken).
+/// What a RAW file says about a shot without its pixels: the metadata, and the sensor layout
+/// where the file's image data can be read (`None` otherwise: a cut-off file still says when it
+/// was taken).
 #[derive(Clone, Debug, PartialEq)]
 pub struct RawShotInfo {
     /// Camera, exposure and colour metadata.
     pub info: RawInfo,
-    /// Visible width and height, pixels.
-    pub size: Option<(usize, usize)>,
+    /// The visible area's size, pattern and levels.
+    pub layout: Option<RawLayout>,
+}
+
+/// The visible area of a RAW frame: what [`RawFrame`] holds besides the codes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RawLayout {
+    /// Width, pixels.
+    pub width: usize,
+    /// Height, pixels.
+    pub height: usize,
+    /// The colour filter pattern.
+    pub cfa: crate::frame::Bayer,
+    /// Black level per site.
+    pub black: [f32; 4],
+    /// White level.
+    pub white: f32,
+}
+
+impl RawLayout {
+    fn of(f: &RawFrame) -> RawLayout {
+        RawLayout {
+            width: f.width,
+            height: f.height,
+            cfa: f.cfa,
+            black: f.black,
+            white: f.white,
+        }
+    }
 }
 
 /// Reads a RAW file's [`RawShotInfo`] (for grouping shots before the work).
@@ -91,8 +118,8 @@ pub fn read_raw_info(path: &Path) -> Result<RawShotInfo> {
     #[cfg(not(feature = "rawler"))]
     {
         read_raw_file(path).map(|f| RawShotInfo {
+            layout: Some(RawLayout::of(&f)),
             info: f.info,
-            size: Some((f.width, f.height)),
         })
     }
 }
@@ -115,7 +142,7 @@ mod with_rawler {
     pub(super) fn shot_info(bytes: &[u8]) -> std::result::Result<super::RawShotInfo, String> {
         match decode(bytes, true) {
             Ok(f) => Ok(super::RawShotInfo {
-                size: Some((f.width, f.height)),
+                layout: Some(super::RawLayout::of(&f)),
                 info: f.info,
             }),
             Err(_) => {
@@ -127,7 +154,7 @@ mod with_rawler {
                     .map_err(|e| format!("cannot read the RAW metadata ({e})"))?;
                 Ok(super::RawShotInfo {
                     info: info_of(&meta, None, None),
-                    size: None,
+                    layout: None,
                 })
             }
         }

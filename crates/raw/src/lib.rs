@@ -21,7 +21,7 @@ mod frame;
 pub mod merge;
 
 pub use decode::{
-    is_camera_raw, read_raw_file, read_raw_info, RawShotInfo, CAN_DECODE, RAW_EXTENSIONS,
+    is_camera_raw, read_raw_file, read_raw_info, RawLayout, RawShotInfo, CAN_DECODE, RAW_EXTENSIONS,
 };
 pub use develop::{develop_bracket, develop_cfa, DevelopOptions, Developed, Order};
 pub use error::{RawError, Result};

@@ -66,7 +66,7 @@ fn describe(path: &Path) -> Result<Shot> {
         Ok(Shot {
             path: path.to_path_buf(),
             camera: f.info.camera(),
-            size: f.size,
+            size: f.layout.map(|l| (l.width, l.height)),
             raw: true,
             capture_time_s: f.info.capture_time_s,
             exposure_s: f.info.exposure_time_s,

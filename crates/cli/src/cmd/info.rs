@@ -11,7 +11,9 @@ use std::path::PathBuf;
 ///
 /// Prints size, channels, value type, per-channel min/max, luminance percentiles and dynamic range
 /// in stops (robust: 1st..99th percentile of positive luminance; full: min positive to max).
-/// Camera images (PNG/JPEG/integer TIFF) also show their bit depth and EXIF exposure.
+/// Camera images (PNG/JPEG/integer TIFF) also show their bit depth and EXIF exposure; camera RAW
+/// files (CR2, NEF, ARW, DNG, ...) show the sensor's pattern, levels, exposure, capture time and
+/// colour metadata.
 ///
 /// Example: hdrkit info --json scene.exr
 #[derive(ClapArgs, Debug)]
@@ -24,8 +26,65 @@ pub struct Args {
     pub file: PathBuf,
 }
 
+/// A camera RAW file's metadata (no pixels decoded).
+fn raw_info(ctx: &Ctx, p: &std::path::Path) -> Result<()> {
+    let shot = hdrkit_raw::read_raw_info(p)?;
+    let i = &shot.info;
+    let layout = shot.layout.map_or(
+        "layout unknown (the image data cannot be read)".to_string(),
+        |l| {
+            format!(
+                "{}x{}, {} Bayer, black {:?}, white {}",
+                l.width,
+                l.height,
+                l.cfa.name(),
+                l.black,
+                l.white
+            )
+        },
+    );
+    say(format!(
+        "{}: camera RAW of a {}, {layout}",
+        p.display(),
+        i.camera()
+    ));
+    let opt =
+        |v: Option<f64>, unit: &str| v.map_or("unknown".to_string(), |v| format!("{v}{unit}"));
+    say(format!(
+        "  exposure {}, f/{}, ISO {}",
+        opt(i.exposure_time_s, " s"),
+        opt(i.f_number, ""),
+        opt(i.iso, "")
+    ));
+    if let Some(t) = i.capture_time_s {
+        let (when, sub) = hdrkit_io::exif_time_text(t);
+        say(format!("  taken {when}.{sub}"));
+    }
+    ctx.emit(json!({
+        "command": "info",
+        "input": p,
+        "kind": "camera raw",
+        "width": shot.layout.map(|l| l.width),
+        "height": shot.layout.map(|l| l.height),
+        "bayer": shot.layout.map(|l| l.cfa),
+        "black_level": shot.layout.map(|l| l.black),
+        "white_level": shot.layout.map(|l| l.white),
+        "camera": i.camera(),
+        "exposure_time_s": i.exposure_time_s,
+        "f_number": i.f_number,
+        "iso": i.iso,
+        "capture_time_s": i.capture_time_s,
+        "xyz_to_camera": i.xyz_to_camera,
+        "as_shot_neutral": i.as_shot_neutral,
+    }));
+    Ok(())
+}
+
 pub fn run(ctx: &Ctx, a: Args) -> Result<()> {
     let p = &a.file;
+    if hdrkit_raw::is_camera_raw(p) {
+        return raw_info(ctx, p);
+    }
     // Integer images are camera codes; float TIFFs fall through to the radiance reader.
     let codes = if is_picture_file(p) {
         hdrkit_io::read_codes(p).ok()
