@@ -36,6 +36,15 @@ pub enum AlignError {
     /// A response that does not match the stack (channel count, bit depth, all-zero table).
     #[error("{0}")]
     Response(String),
+    /// A frame whose homography alignment did not converge (e.g. a featureless frame, or frames
+    /// of different scenes).
+    #[error("{frame}: the homography alignment did not converge: {reason}")]
+    NotConverged {
+        /// The frame's name.
+        frame: String,
+        /// Why (the frame's [`crate::HomographyReport::failure`]).
+        reason: String,
+    },
 }
 
 /// Result alias for [`AlignError`].

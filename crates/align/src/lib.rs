@@ -12,6 +12,13 @@
 //!   - Ward's coarsest levels are replaced by an exhaustive search of the whole range at
 //!     1/2^(max_bits−4) resolution, followed by ±2 (not ±1) refinements; the error is the fraction
 //!     of the compared pixels that differ, not their count; ties stay at the centre.
+//! - [`align_homography`] / [`estimate_homographies`] / [`apply_homographies`]: a homography
+//!   per frame (rotation, scale and perspective besides translation) by ECC (Evangelidis &
+//!   Psarakis 2008) on exposure-invariant rank images, coarse to fine from the MTB translation;
+//!   the codes resampled bilinearly into the reference's geometry and cropped to the rectangle
+//!   every frame covers. Within 0.4 px RMS of the truth on the virtual camera's brackets (3°,
+//!   3 %, 60 px, 2 stops between neighbours); a frame that cannot be registered is reported,
+//!   not warped blindly.
 //! - [`ghost_masks`]: per-frame masks that leave moving objects out of a merge (REFERENCE §3.2):
 //!   every sample an interval of ln radiance from the response and a noise model fitted to the
 //!   stack, tested against a reference exposure's 3 × 3 neighbourhood, cleaned into regions. For
@@ -59,12 +66,17 @@
 mod bitmap;
 mod deghost;
 mod error;
+mod homography;
 mod mtb;
 mod shift;
 
 pub use bitmap::Pyramid;
 pub use deghost::{ghost_masks, DeghostParams, GhostMasks};
 pub use error::{AlignError, Result};
+pub use homography::{
+    align_homography, apply_homographies, covered_region, estimate_homographies, AlignedHomography,
+    Homography, HomographyParams, HomographyReport,
+};
 pub use mtb::{
     align, calculate_shift, estimate_shifts, mtb_reference, Aligned, MtbParams, Threshold,
     MAX_BITS_LIMIT,

@@ -67,14 +67,18 @@ pub struct StackArgs {
     #[arg(long, value_name = "B", value_parser = clap::value_parser!(u8).range(1..=16))]
     pub bits: Option<u8>,
     /// Align the frames first (hand-held brackets): mtb = Ward's median threshold bitmaps,
-    /// translation only, up to 2^align-bits − 1 pixels; the frames are cropped to their common area.
-    #[arg(long, value_parser = ["mtb"])]
+    /// translation only, up to 2^align-bits − 1 pixels; homography = rotation, scale and
+    /// perspective too (ECC on exposure-invariant rank images, started from the MTB shift), the
+    /// frames resampled into the middle exposure's geometry. The frames are cropped to their
+    /// common area.
+    #[arg(long, value_parser = ["mtb", "homography"])]
     pub align: Option<String>,
-    /// Largest MTB shift as bits (6: up to 63 px).
+    /// Largest MTB shift as bits (6: up to 63 px); with --align homography, of its MTB start.
     #[arg(long, default_value_t = hdrkit_align::MtbParams::default().max_bits,
           value_name = "BITS", requires = "align")]
     pub align_bits: u32,
-    /// Keep the full frame size when aligning (pixels shifted in are black, which merges ignore).
+    /// Keep the full frame size when aligning (pixels shifted or warped in are black, which
+    /// merges ignore).
     #[arg(long)]
     pub no_crop: bool,
     /// The exposure images (PNG, TIFF or JPEG, 8 or 16 bits). Without --times/--exposures, the
@@ -103,24 +107,64 @@ impl StackArgs {
         outputs.check(&inputs)?;
         let stack = self.declare_bits(hdrkit_io::load_stack(&list)?)?;
         stack.check_exposure_order()?;
-        if self.align.is_none() {
-            return Ok(stack);
-        }
-        let params = hdrkit_align::MtbParams {
+        let mtb = hdrkit_align::MtbParams {
             max_bits: self.align_bits,
             crop: !self.no_crop,
             ..Default::default()
         };
-        let aligned = hdrkit_align::align(&stack, &params)?;
-        let shifts: Vec<String> = aligned
-            .shifts
-            .iter()
-            .map(|(x, y)| format!("({x},{y})"))
-            .collect();
+        match self.align.as_deref() {
+            None => return Ok(stack),
+            Some("homography") => {}
+            Some(_) => {
+                let aligned = hdrkit_align::align(&stack, &mtb)?;
+                let shifts: Vec<String> = aligned
+                    .shifts
+                    .iter()
+                    .map(|(x, y)| format!("({x},{y})"))
+                    .collect();
+                say(format!(
+                    "aligned to {} (MTB): shifts {}; {}x{} kept",
+                    stack.frames()[aligned.reference].name,
+                    shifts.join(" "),
+                    aligned.stack.width(),
+                    aligned.stack.height()
+                ));
+                return Ok(aligned.stack);
+            }
+        }
+        // Homography: the stack resampled into the reference's geometry, with one line saying
+        // what was found for each frame (at its centre: the shift with MTB's sign, rotation,
+        // scale; the correlation of the rank images and the iterations).
+        let params = hdrkit_align::HomographyParams {
+            crop: mtb.crop,
+            mtb,
+            ..Default::default()
+        };
+        let aligned = hdrkit_align::align_homography(&stack, &params)?;
+        let centre = (
+            (stack.width() as f64 - 1.0) / 2.0,
+            (stack.height() as f64 - 1.0) / 2.0,
+        );
+        let mut found = Vec::new();
+        for (i, f) in stack.frames().iter().enumerate() {
+            if i == aligned.reference {
+                continue;
+            }
+            let r = &aligned.reports[i];
+            let Some(m) = aligned.homographies[i].local_motion(centre.0, centre.1) else {
+                found.push(format!("{} (no motion at the centre)", f.name));
+                continue;
+            };
+            found.push(format!(
+                "{} shift ({:.1},{:.1}) rotation {:.2}° scale {:.4} correlation {:.3} \
+                 ({} iterations)",
+                f.name, m.shift.0, m.shift.1, m.degrees, m.scale, r.correlation, r.iterations
+            ));
+        }
         say(format!(
-            "aligned to {} (MTB): shifts {}; {}x{} kept",
+            "aligned to {} (homography): {}; {}x{} kept",
             stack.frames()[aligned.reference].name,
-            shifts.join(" "),
+            found.join("; "),
             aligned.stack.width(),
             aligned.stack.height()
         ));
