@@ -6,7 +6,7 @@
 mod common;
 
 use common::{hdrkit, stderr};
-use hdrkit_raw::dng::{write_dng, DngData, DngImage};
+use hdrkit_raw::dng::write_dng;
 use hdrkit_simulate::{RawCamera, Scene};
 use std::path::Path;
 
@@ -32,19 +32,7 @@ fn shoot(dir: &Path) -> std::path::PathBuf {
             f.info.capture_time_s = Some(1.8e9 + 100.0 * k as f64 + 0.3 * i as f64);
             let name = format!("IMG_{:04}.dng", (k * 7919 + i as u64 * 104_729) % 10_000);
             let path = dir.join(name);
-            write_dng(
-                &path,
-                &DngImage {
-                    width: f.width,
-                    height: f.height,
-                    data: DngData::U16(&f.data),
-                    cfa: f.cfa,
-                    black: f.black,
-                    white: f.white,
-                    info: &f.info,
-                },
-            )
-            .unwrap();
+            write_dng(&path, &f.dng()).unwrap();
             if (k, i) == (4, 1) {
                 victim = Some(path);
             }

@@ -7,6 +7,23 @@ use hdrkit_merge::{estimate_exposures, EstimateOptions};
 use hdrkit_simulate::{Camera, Curve, Scene};
 use rand::{Rng, SeedableRng};
 
+/// A stack of `frames` with their `times`.
+fn stack_of(frames: Vec<hdrkit_core::CodeImage>, times: &[f64]) -> ExposureStack {
+    ExposureStack::new(
+        frames
+            .into_iter()
+            .zip(times)
+            .enumerate()
+            .map(|(i, (image, &time))| hdrkit_core::Frame {
+                image,
+                time,
+                name: format!("frame {i}"),
+            })
+            .collect(),
+    )
+    .unwrap()
+}
+
 /// Largest relative error of any ratio between estimated times against the true ones.
 fn worst_ratio_error(estimated: &[f64], truth: &[f64]) -> f64 {
     let mut worst: f64 = 0.0;
@@ -44,19 +61,7 @@ fn perturbed_times_are_recovered_within_two_percent() {
             .iter()
             .map(|t| t * (1.0 + rng.random_range(-0.3..0.3)))
             .collect();
-        let stack = ExposureStack::new(
-            frames
-                .into_iter()
-                .zip(&nominal)
-                .enumerate()
-                .map(|(i, (image, &time))| hdrkit_core::Frame {
-                    image,
-                    time,
-                    name: format!("frame {i}"),
-                })
-                .collect(),
-        )
-        .unwrap();
+        let stack = stack_of(frames, &nominal);
         let response = camera.inverse_response(3).unwrap();
         let est = estimate_exposures(&stack, &response, &EstimateOptions::default()).unwrap();
         let (before, after) = (
@@ -95,19 +100,7 @@ fn a_moving_object_is_an_outlier() {
         }
     }
     frames[2] = hdrkit_core::CodeImage::from_u8(320, 240, 3, codes).unwrap();
-    let stack = ExposureStack::new(
-        frames
-            .into_iter()
-            .zip(truth)
-            .enumerate()
-            .map(|(i, (image, time))| hdrkit_core::Frame {
-                image,
-                time,
-                name: format!("frame {i}"),
-            })
-            .collect(),
-    )
-    .unwrap();
+    let stack = stack_of(frames, &truth);
     let est = estimate_exposures(
         &stack,
         &camera.inverse_response(3).unwrap(),
@@ -127,19 +120,7 @@ fn frames_without_overlap_are_named() {
     // Twenty stops apart: nothing is well exposed in both.
     let truth = [1e-4, 1e-4 * 2f64.powi(20)];
     let frames = camera.render_stack(&radiance, &truth).unwrap();
-    let stack = ExposureStack::new(
-        frames
-            .into_iter()
-            .zip(truth)
-            .enumerate()
-            .map(|(i, (image, time))| hdrkit_core::Frame {
-                image,
-                time,
-                name: format!("frame {i}"),
-            })
-            .collect(),
-    )
-    .unwrap();
+    let stack = stack_of(frames, &truth);
     let e = estimate_exposures(
         &stack,
         &camera.inverse_response(3).unwrap(),

@@ -105,6 +105,21 @@ pub struct DngImage<'a> {
     pub info: &'a RawInfo,
 }
 
+impl crate::frame::RawFrame {
+    /// The frame as a DNG image of its codes (for [`write_dng`]).
+    pub fn dng(&self) -> DngImage<'_> {
+        DngImage {
+            width: self.width,
+            height: self.height,
+            data: DngData::U16(&self.data),
+            cfa: self.cfa,
+            black: self.black,
+            white: self.white,
+            info: &self.info,
+        }
+    }
+}
+
 /// DNG tags that the `tiff` crate does not name.
 mod tags {
     pub const CFA_REPEAT_PATTERN_DIM: u16 = 33421;

@@ -4,7 +4,7 @@
 //! noise levels.
 #![cfg(feature = "rawler")]
 
-use hdrkit_raw::dng::{write_dng, DngData, DngImage};
+use hdrkit_raw::dng::write_dng;
 use hdrkit_raw::{merge_raw, read_raw_file, RawMergeOptions, RawNoise, RawNoiseSource};
 use hdrkit_simulate::{RawCamera, Scene};
 
@@ -70,19 +70,7 @@ fn dng_brackets_merge_within_ten_percent_of_the_oracle() {
             .enumerate()
         {
             let path = dir.path().join(format!("case{k}_frame{i}.dng"));
-            write_dng(
-                &path,
-                &DngImage {
-                    width: f.width,
-                    height: f.height,
-                    data: DngData::U16(&f.data),
-                    cfa: f.cfa,
-                    black: f.black,
-                    white: f.white,
-                    info: &f.info,
-                },
-            )
-            .unwrap();
+            write_dng(&path, &f.dng()).unwrap();
             let back = read_raw_file(&path).unwrap();
             assert!(
                 back.data == f.data,

@@ -4,7 +4,7 @@ use crate::common::{read_radiance, say, CameraArgs, Ctx, Format, Outputs};
 use anyhow::{bail, Context, Result};
 use clap::Args as ClapArgs;
 use hdrkit_core::Radiance;
-use hdrkit_raw::dng::{write_dng, DngData, DngImage};
+use hdrkit_raw::dng::write_dng;
 use hdrkit_raw::Bayer;
 use hdrkit_simulate::{auto_times, Bracketing, RawCamera, RenderSize, Scene, DEFAULT_EXPOSURES};
 use serde_json::json;
@@ -216,16 +216,7 @@ fn run_dng(ctx: &Ctx, a: &Args) -> Result<()> {
     let mut names = Vec::new();
     for (i, f) in frames.iter().enumerate() {
         let name = format!("frame_{i:02}.dng");
-        let image = DngImage {
-            width: f.width,
-            height: f.height,
-            data: DngData::U16(&f.data),
-            cfa: f.cfa,
-            black: f.black,
-            white: f.white,
-            info: &f.info,
-        };
-        write_dng(&a.out.join(&name), &image)?;
+        write_dng(&a.out.join(&name), &f.dng())?;
         names.push(name);
     }
     let sensor = &camera.sensor;
