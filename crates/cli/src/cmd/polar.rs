@@ -547,7 +547,7 @@ fn hdr(ctx: &Ctx, a: HdrArgs) -> Result<()> {
     }
     let r = &res.report;
     say(format!(
-        "{} units ({}): {} valid ({} values with borrowed polarization), {} clipped high, {} black; mean DoP {:.3}; radiance {:.4e} .. {:.4e}",
+        "{} units ({}): {} valid ({} values with borrowed polarization), {} clipped high, {} black; mean DoP {:.3}; radiance {:.4e} .. {:.4e} over valid units, {:.4e} .. {:.4e} written",
         r.units,
         r.method.name(),
         r.valid,
@@ -556,7 +556,9 @@ fn hdr(ctx: &Ctx, a: HdrArgs) -> Result<()> {
         r.clipped_low,
         r.mean_dop,
         r.radiance_range.0,
-        r.radiance_range.1
+        r.radiance_range.1,
+        r.written_range.0,
+        r.written_range.1
     ));
     ctx.emit(with_report(
         json!({

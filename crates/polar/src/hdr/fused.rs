@@ -118,6 +118,7 @@ impl HdrResult {
                 fill_low_confidence: 0,
                 mean_dop: 0.0,
                 radiance_range: (0.0, 0.0),
+                written_range: (0.0, 0.0),
             },
         }
     }
@@ -169,6 +170,9 @@ const F_ALL_WELL: u8 = 16;
 const F_CAND: u8 = 32;
 /// Some code is the top code (rejected or not).
 const F_TOP: u8 = 64;
+/// No code in the well-exposed band and one above it, none at the top: bright, unclipped — a
+/// measurement by its pair sums, never flagged dark.
+const F_BRIGHT: u8 = 128;
 
 /// [`RowBuf::ord`]: the vector kernel's result is final and valid (Eq. 16 / Eq. 13), or final
 /// and dark ([`CLIPPED_LOW`], deferred to the fill when there is one); 0: run the reference.
@@ -306,7 +310,8 @@ fn gather<T: Copy + Into<u32>>(
             | bit(n_well > 0, F_GOOD13)
             | bit(n_well == 4, F_ALL_WELL)
             | (cd * u16::from(F_CAND))
-            | bit(n_top > 0, F_TOP);
+            | bit(n_top > 0, F_TOP)
+            | bit(n_well == 0 && n_top == 0 && n_dim < 4, F_BRIGHT);
         *f = v as u8;
     }
     if check == 0 {
@@ -437,7 +442,9 @@ fn kernel_row<const M: u8, const TP: u8>(b: &mut RowBuf, inv_t0: f32, o: &mut Ro
             }
         };
         let valid = ok && f & F_REJECT == 0;
-        let dark = !ok && f & (F_REJECT | F_TOP) == 0;
+        // Not determined and nothing clipped: dark, unless bright beyond the band (the
+        // reference makes that valid by its pair sums).
+        let dark = !ok && f & (F_REJECT | F_TOP | F_BRIGHT) == 0;
         ord[x] = if valid {
             if used13 {
                 ORD_VALID13
@@ -785,7 +792,7 @@ fn run_mosaic<T: Copy + Into<u32> + Sync>(
     } else {
         acc = Acc::merge(acc, flagged);
     }
-    out.report = acc.report(params.method, w * h, 1, t0);
+    out.report = acc.report(params.method, w * h, 1, t0, out.radiance.data());
 }
 #[cfg(test)]
 mod tests {
@@ -930,6 +937,7 @@ mod tests {
             "{what}"
         );
         assert_eq!(a.radiance_range, b.radiance_range, "{what}");
+        assert_eq!(a.written_range, b.written_range, "{what}");
     }
 
     fn all_params() -> Vec<(String, HdrParams)> {

@@ -35,7 +35,8 @@ pub(super) struct Unit {
     pub(super) dop: f32,
     pub(super) aop: f32,
     pub(super) weight: f32,
-    /// 0 valid, 1 clipped high, 2 clipped low.
+    /// 0 valid, 1 clipped high (a code at the top), 2 clipped low (under-determined, no code
+    /// above the well-exposed band).
     pub(super) status: u8,
     pub(super) eq13: bool,
     pub(super) completed: bool,
@@ -297,7 +298,18 @@ impl Kernel {
         } else {
             // The model's bound: each pair sums to I0·t0, a clipped g is a lower bound.
             u.value = (gv[0] + gv[2]).max(gv[1] + gv[3]);
-            u.status = if z.contains(&self.top) { 1 } else { 2 };
+            // Clipped high where a code is the top one. A unit with no code in the band and
+            // one above it, unclipped, is a measurement (its pair sums are the model's value),
+            // not black. The others are under-determined: flagged low, for the fill to revisit.
+            let bright = z.iter().all(|c| !(self.lo..=self.hi).contains(c))
+                && z.iter().any(|&c| c > self.hi);
+            u.status = if z.contains(&self.top) {
+                1
+            } else if bright {
+                0
+            } else {
+                2
+            };
             // Dark (nothing saturated) with d, θ from elsewhere: the exposure-aware weights'
             // mean leans on the most-exposed pixel, a better dark estimate than the pair sums.
             if u.status == 2 && self.tpow > 0 && used13 && den > 0.0 && known.is_some() {

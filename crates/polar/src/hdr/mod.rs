@@ -128,6 +128,32 @@ pub struct HdrReport {
     pub mean_dop: f64,
     /// Smallest and largest radiance over valid units (0, 0 when none is valid).
     pub radiance_range: (f64, f64),
+    /// Smallest and largest radiance written, every unit included (the bounds of flagged units
+    /// too): what the radiance file holds (0, 0 when empty).
+    pub written_range: (f64, f64),
+}
+
+/// Smallest and largest finite value of `values` ((0, 0) when none).
+fn written_range(values: &[f32]) -> (f64, f64) {
+    use rayon::prelude::*;
+    let (lo, hi) = values
+        .par_chunks(1 << 16)
+        .map(|c| {
+            c.iter()
+                .filter(|v| v.is_finite())
+                .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &v| {
+                    (a.min(v), b.max(v))
+                })
+        })
+        .reduce(
+            || (f32::INFINITY, f32::NEG_INFINITY),
+            |a, b| (a.0.min(b.0), a.1.max(b.1)),
+        );
+    if lo <= hi {
+        (f64::from(lo), f64::from(hi))
+    } else {
+        (0.0, 0.0)
+    }
 }
 
 /// Output of [`reconstruct`]: all maps have the units' size; radiance, DoP, AoP and weight have
@@ -195,7 +221,14 @@ impl Acc {
     }
 
     /// The report of a whole frame of `units` units with `channels` channels each.
-    fn report(&self, method: HdrMethod, units: usize, channels: usize, t0: f64) -> HdrReport {
+    fn report(
+        &self,
+        method: HdrMethod,
+        units: usize,
+        channels: usize,
+        t0: f64,
+        radiance: &[f32],
+    ) -> HdrReport {
         let any = self.valid > 0;
         HdrReport {
             method,
@@ -219,6 +252,7 @@ impl Acc {
             } else {
                 (0.0, 0.0)
             },
+            written_range: written_range(radiance),
         }
     }
 }

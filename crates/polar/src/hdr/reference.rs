@@ -200,7 +200,7 @@ fn run(
             })
             .reduce(|| Acc::ZERO, Acc::merge)
     };
-    let report = acc.report(params.method, w * h, ch, t0);
+    let report = acc.report(params.method, w * h, ch, t0, &rad);
     Ok(HdrResult {
         radiance: Radiance::from_vec(w, h, ch, rad)?,
         dop: Image::from_vec(w, h, ch, dop)?,
