@@ -296,16 +296,7 @@ impl OutputTransaction {
         }
         self.outer = false;
         let (staged, _) = take_staged();
-        let mut result = Ok(());
-        for (temp, dest) in staged {
-            if result.is_ok() {
-                result = fs::rename(&temp, &dest).map_err(|e| IoError::io(&dest, e));
-            }
-            if result.is_err() {
-                let _ = fs::remove_file(&temp);
-            }
-        }
-        result
+        rename_into_place(staged)
     }
 }
 
@@ -329,16 +320,7 @@ pub fn checkpoint_outputs() -> Result<()> {
         }
         None => Vec::new(),
     });
-    let mut result = Ok(());
-    for (temp, dest) in staged {
-        if result.is_ok() {
-            result = fs::rename(&temp, &dest).map_err(|e| IoError::io(&dest, e));
-        }
-        if result.is_err() {
-            let _ = fs::remove_file(&temp);
-        }
-    }
-    result
+    rename_into_place(staged)
 }
 
 /// Removes the outputs staged since the last [`checkpoint_outputs`] (a failed job's) and keeps
@@ -349,6 +331,21 @@ pub fn discard_staged_outputs() {
         let _ = fs::remove_file(&temp);
         with_state(|s| s.written.retain(|w| w != &dest));
     }
+}
+
+/// Renames staged files to their destinations in order; stops at the first failure and removes
+/// what was not renamed.
+fn rename_into_place(staged: Vec<(PathBuf, PathBuf)>) -> Result<()> {
+    let mut result = Ok(());
+    for (temp, dest) in staged {
+        if result.is_ok() {
+            result = fs::rename(&temp, &dest).map_err(|e| IoError::io(&dest, e));
+        }
+        if result.is_err() {
+            let _ = fs::remove_file(&temp);
+        }
+    }
+    result
 }
 
 /// Ends the open transaction's bookkeeping, returning its staged files and created folders.

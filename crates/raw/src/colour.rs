@@ -128,7 +128,7 @@ impl ColourTransform {
                 ))
             })?,
             (None, Some(m)) => {
-                let n = mul(m, &XYZ_FROM_SRGB).map(|row| row.iter().sum::<f64>());
+                let n = mul3(m, &XYZ_FROM_SRGB).map(|row| row.iter().sum::<f64>());
                 multipliers(n).ok_or_else(|| {
                     RawError::Parameter(format!(
                         "the colour matrix of {camera} gives D65 white the camera values {n:?}, \
@@ -149,7 +149,7 @@ impl ColourTransform {
                 })?;
                 let srgb = srgb_from_camera(m, &camera)?;
                 if space == ColourSpace::Xyz {
-                    mul(&XYZ_FROM_SRGB, &srgb)
+                    mul3(&XYZ_FROM_SRGB, &srgb)
                 } else {
                     srgb
                 }
@@ -209,7 +209,7 @@ fn multipliers(neutral: [f64; 3]) -> Option<[f64; 3]> {
 
 /// dcraw's `cam_rgb` (camera from sRGB, rows scaled to sum 1), inverted.
 fn srgb_from_camera(xyz_to_camera: &[[f64; 3]; 3], camera: &str) -> Result<[[f64; 3]; 3]> {
-    let mut cam_rgb = mul(xyz_to_camera, &XYZ_FROM_SRGB);
+    let mut cam_rgb = mul3(xyz_to_camera, &XYZ_FROM_SRGB);
     for row in cam_rgb.iter_mut() {
         let sum: f64 = row.iter().sum();
         if !(sum.is_finite() && sum > 0.0) {
@@ -220,17 +220,11 @@ fn srgb_from_camera(xyz_to_camera: &[[f64; 3]; 3], camera: &str) -> Result<[[f64
         }
         row.iter_mut().for_each(|v| *v /= sum);
     }
-    let inv = to_matrix(&cam_rgb).try_inverse().ok_or_else(|| {
+    let out = inverse3(&cam_rgb).ok_or_else(|| {
         RawError::Parameter(format!(
-            "the colour matrix of {camera} is singular: camera RGB cannot be converted"
+            "the colour matrix of {camera} is (nearly) singular: camera RGB cannot be converted"
         ))
     })?;
-    let out: [[f64; 3]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| inv[(i, j)]));
-    if out.iter().flatten().any(|v| !v.is_finite()) {
-        return Err(RawError::Parameter(format!(
-            "the colour matrix of {camera} is (nearly) singular: camera RGB cannot be converted"
-        )));
-    }
     Ok(out)
 }
 
@@ -238,8 +232,23 @@ fn to_matrix(m: &[[f64; 3]; 3]) -> Matrix3<f64> {
     Matrix3::from_fn(|i, j| m[i][j])
 }
 
-fn mul(a: &[[f64; 3]; 3], b: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
+/// The product `a · b` of 3×3 matrices.
+pub fn mul3(a: &[[f64; 3]; 3], b: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
     std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|k| a[i][k] * b[k][j]).sum()))
+}
+
+/// The inverse of a 3×3 matrix; `None` when it is singular (its determinant below 1e-9 of its
+/// largest entry cubed) or an entry of the inverse is not finite.
+pub fn inverse3(m: &[[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
+    let a = to_matrix(m);
+    let scale = m.iter().flatten().fold(0f64, |s, v| s.max(v.abs()));
+    let det = a.determinant();
+    if !(det.is_finite() && det.abs() > 1e-9 * scale.powi(3)) {
+        return None;
+    }
+    let inv = a.try_inverse()?;
+    let out: [[f64; 3]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| inv[(i, j)]));
+    out.iter().flatten().all(|v| v.is_finite()).then_some(out)
 }
 
 #[cfg(test)]
@@ -263,7 +272,7 @@ mod tests {
         RawInfo {
             make: "Synthetic".into(),
             model: "Camera".into(),
-            xyz_to_camera: Some(mul(&CAMERA_FROM_SRGB, &inverse(&XYZ_FROM_SRGB))),
+            xyz_to_camera: Some(mul3(&CAMERA_FROM_SRGB, &inverse(&XYZ_FROM_SRGB))),
             as_shot_neutral: with_neutral.then(|| apply_matrix(&CAMERA_FROM_SRGB, [1.0; 3])),
             ..RawInfo::default()
         }

@@ -5,14 +5,8 @@ use crate::camera::Camera;
 use crate::curve::Curve;
 use crate::error::{Result, SimError};
 use hdrkit_core::{CodeData, Radiance};
+use hdrkit_raw::colour::{inverse3, mul3, XYZ_FROM_SRGB};
 use hdrkit_raw::{Bayer, RawFrame, RawInfo};
-
-/// Linear sRGB (D65) to CIE XYZ: IEC 61966-2-1's primaries and white.
-const XYZ_FROM_SRGB: [[f64; 3]; 3] = [
-    [0.412_390_8, 0.357_584_3, 0.180_480_8],
-    [0.212_639_0, 0.715_168_7, 0.072_192_3],
-    [0.019_330_8, 0.119_194_8, 0.950_532_2],
-];
 
 /// A Bayer RAW camera: a scene in linear sRGB is seen through the colour filters
 /// ([`RawCamera::mosaic`]: each site records its colour's row of `camera_from_srgb` applied to
@@ -251,27 +245,6 @@ impl RawCamera {
             info: self.info(time),
         })
     }
-}
-
-fn mul3(a: &[[f64; 3]; 3], b: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
-    std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|k| a[i][k] * b[k][j]).sum()))
-}
-
-/// The inverse of `m` by cofactors, if its determinant is not negligible next to its entries.
-fn inverse3(m: &[[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
-    let c = |i: usize, j: usize| {
-        let (r0, r1) = ((i + 1) % 3, (i + 2) % 3);
-        let (c0, c1) = ((j + 1) % 3, (j + 2) % 3);
-        m[r0][c0] * m[r1][c1] - m[r0][c1] * m[r1][c0]
-    };
-    let det: f64 = (0..3).map(|j| m[0][j] * c(0, j)).sum();
-    let scale = m.iter().flatten().fold(0.0f64, |a, v| a.max(v.abs()));
-    if !(det.is_finite() && det.abs() > 1e-9 * scale.powi(3)) {
-        return None;
-    }
-    Some(std::array::from_fn(|i| {
-        std::array::from_fn(|j| c(j, i) / det)
-    }))
 }
 
 #[cfg(test)]

@@ -117,7 +117,7 @@ fn frames_carry_their_levels_and_metadata() {
     assert_eq!(i.exposure_time_s, Some(0.25));
     assert_eq!((i.f_number, i.iso), (Some(5.6), Some(400.0)));
     // xyz_to_camera · XYZ of the D65 white (sRGB [1, 1, 1]) is the neutral.
-    let d65 = [0.950_455_9, 1.0, 1.089_057_8];
+    let d65: [f64; 3] = hdrkit_raw::colour::XYZ_FROM_SRGB.map(|r| r.iter().sum());
     let m = i.xyz_to_camera.unwrap();
     for (row, n) in m.iter().zip(i.as_shot_neutral.unwrap()) {
         let v: f64 = row.iter().zip(d65).map(|(a, b)| a * b).sum();
